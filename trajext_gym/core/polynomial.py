@@ -74,7 +74,7 @@ class PolySegment:
     :class:`PiecewiseTrajectory`). Instances are immutable (the coefficient array is read-only).
     """
 
-    __slots__ = ("_coeffs", "_d1", "_d2", "_d3", "duration", "t0")
+    __slots__ = ("_coeffs", "_derivs", "duration", "t0")
 
     def __init__(self, t0: float, duration: float, coeffs: ArrayLike) -> None:
         t0 = float(t0)
@@ -92,12 +92,46 @@ class PolySegment:
         self.t0 = t0
         self.duration = duration
         self._coeffs = c
-        d1 = derivative_coeffs(c, 1)
-        d2 = derivative_coeffs(d1, 1)
-        d3 = derivative_coeffs(d2, 1)
-        for d in (d1, d2, d3):
-            d.setflags(write=False)
-        self._d1, self._d2, self._d3 = d1, d2, d3
+        self._derivs: list[FloatArray] | None = None
+
+    @classmethod
+    def _trusted(cls, t0: float, duration: float, coeffs: FloatArray) -> PolySegment:
+        """Fast constructor for trusted inputs: no validation, no copy.
+
+        For library code only (the solver's hot path): ``t0`` a finite float [s], ``duration``
+        > 0 [s], ``coeffs`` a fresh finite float64 ``(n+1, 2)`` array that nobody else holds (it
+        is made read-only here). Derivatives are computed lazily, as for the public constructor.
+        """
+        seg = object.__new__(cls)
+        coeffs.setflags(write=False)
+        seg.t0 = t0
+        seg.duration = duration
+        seg._coeffs = coeffs
+        seg._derivs = None
+        return seg
+
+    def _derivatives(self) -> list[FloatArray]:
+        """Position, velocity, acceleration, jerk coefficient arrays (computed once, cached)."""
+        if self._derivs is None:
+            d1 = derivative_coeffs(self._coeffs, 1)
+            d2 = derivative_coeffs(d1, 1)
+            d3 = derivative_coeffs(d2, 1)
+            for d in (d1, d2, d3):
+                d.setflags(write=False)
+            self._derivs = [self._coeffs, d1, d2, d3]
+        return self._derivs
+
+    @property
+    def _d1(self) -> FloatArray:
+        return self._derivatives()[1]
+
+    @property
+    def _d2(self) -> FloatArray:
+        return self._derivatives()[2]
+
+    @property
+    def _d3(self) -> FloatArray:
+        return self._derivatives()[3]
 
     # -- construction helpers -------------------------------------------------------------
     @classmethod
