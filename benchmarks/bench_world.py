@@ -1,0 +1,90 @@
+"""Micro-benchmarks of trajext_gym.world: microseconds per call, numpy vs pymunk in the same run.
+
+Usage: python benchmarks/bench_world.py [--repeat 2000] [--seed 0]
+
+Prints, for each difficulty level: lidar (numpy fast path vs one pymunk segment query per ray),
+sweep of one committed segment over one decision step (2 s of a 4-s quintic), the same sweep
+through pymunk thick-segment queries, a batched sweep of 16 candidate segments, line of sight
+robot -> leader, step_leader(2.0), collides, reset, and the sum of the per-step calls (leader +
+sweep + lidar + line of sight). Timings are the best of 5 rounds (the least disturbed by other
+load on the shared machine); still, run it more than once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from trajext_gym.core import PolySegment
+from trajext_gym.world import World
+
+
+def _us(fn: Callable[[], object], repeat: int, rounds: int = 5) -> float:
+    samples = []
+    for _ in range(rounds):
+        t = time.perf_counter()
+        for _ in range(repeat):
+            fn()
+        samples.append((time.perf_counter() - t) / repeat * 1e6)
+    return min(samples)
+
+
+def _segments(world: World, rng: np.random.Generator, k: int) -> np.ndarray:
+    """k realistic candidates: quintics from the robot, speeds ~0.1-0.4 m/s, to a stop at 4 s."""
+    p = world.robot_position
+    out = np.zeros((k, 6, 2))
+    for i in range(k):
+        goal = p + rng.uniform(-0.8, 0.8, 2)
+        # minimum-jerk-like rest-to-rest quintic over T = 4 s
+        T = 4.0
+        d = goal - p
+        out[i, 0] = p
+        out[i, 3] = 10 * d / T**3
+        out[i, 4] = -15 * d / T**4
+        out[i, 5] = 6 * d / T**5
+    return out
+
+
+def bench_level(level: int, seed: int, n: int) -> dict[str, float]:
+    """Microseconds per call of each query at one level."""
+    world = World(level=level)
+    world.reset(np.random.default_rng(seed))
+    coeffs = _segments(world, np.random.default_rng(seed + 1), 16)
+    seg = PolySegment(0.0, 4.0, coeffs[0])
+    p = world.robot_position
+    lp = world.leader.position
+    heading = 0.7
+    out = {
+        "obstacles": float(len(world.obstacles)),
+        "lidar np": _us(lambda: world.lidar(p, heading), n),
+        "lidar pm": _us(lambda: world.lidar_pymunk(p, heading), max(1, n // 4)),
+        "sweep np": _us(lambda: world.sweep(seg, 0.0, 2.0), n),
+        "sweep pm": _us(lambda: world.sweep_pymunk(seg, 0.0, 2.0), max(1, n // 4)),
+        "batch16": _us(lambda: world.sweep_batch(coeffs, 0.0, 4.0), max(1, n // 4)),
+        "los": _us(lambda: world.line_of_sight(p, lp), n),
+        "collide": _us(lambda: world.collides(p), n),
+        "leader": _us(lambda: world.step_leader(2.0), n),
+        "reset": _us(lambda: world.reset(np.random.default_rng(seed)), max(1, n // 50)),
+    }
+    out["step sum"] = out["leader"] + out["sweep np"] + out["lidar np"] + out["los"]
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=2000, help="calls per timing round")
+    ap.add_argument("--seed", type=int, default=0, help="world seed")
+    args = ap.parse_args()
+    cols = ["lidar np", "lidar pm", "sweep np", "sweep pm", "batch16", "los", "collide", "leader",
+            "reset", "step sum"]
+    print("level obst " + " ".join(f"{c:>9}" for c in cols) + "   [us per call]")
+    for level in (0, 1, 2):
+        r = bench_level(level, args.seed, args.repeat)
+        print(f"{level:>5} {int(r['obstacles']):>4} " + " ".join(f"{r[c]:9.1f}" for c in cols))
+
+
+if __name__ == "__main__":
+    main()

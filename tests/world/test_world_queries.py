@@ -1,0 +1,242 @@
+"""Vectorised queries against pymunk: lidar, line of sight, collides, the collision sweep."""
+
+import math
+
+import numpy as np
+import pymunk
+import pytest
+
+from trajext_gym.core import PolySegment
+from trajext_gym.world import Obstacle, World
+from trajext_gym.world.obstacles import CAT_OBSTACLE, CAT_WALL
+
+SCENE = pymunk.ShapeFilter(mask=CAT_OBSTACLE | CAT_WALL)
+
+
+def _world(level: int, seed: int) -> World:
+    world = World(level=level)
+    world.reset(np.random.default_rng(seed))
+    return world
+
+
+def _free_points(world: World, rng: np.random.Generator, n: int, clearance: float = 1e-3) -> np.ndarray:
+    w, h = world.arena
+    out = []
+    while len(out) < n:
+        p = rng.uniform([0.0, 0.0], [w, h])
+        info = world.space.point_query_nearest(tuple(p), clearance, SCENE)
+        if info is None:
+            out.append(p)
+    return np.array(out)
+
+
+def _box_world(**kw: object) -> World:
+    world = World(level=1, **kw)
+    box = Obstacle("box", (8.0, 8.0), 0.3, (1.0, 0.6))
+    wall = Obstacle("wall", (4.0, 12.0), 1.0, (3.0, 0.2))
+    disc = Obstacle("circle", (12.0, 4.0), 0.0, (1.0, 1.0))
+    world.reset(np.random.default_rng(0), robot_start=(2.0, 2.0), obstacles=[box, wall, disc])
+    return world
+
+
+@pytest.mark.parametrize("level", [0, 1, 2])
+def test_numpy_lidar_equals_pymunk(level: int) -> None:
+    for seed in range(3):
+        world = _world(level, seed)
+        rng = np.random.default_rng(100 + seed)
+        for p in _free_points(world, rng, 40):
+            heading = float(rng.uniform(-math.pi, math.pi))
+            fast = world.lidar(p, heading)
+            ref = world.lidar_pymunk(p, heading)
+            assert fast.shape == (world.config.lidar_rays,)
+            np.testing.assert_allclose(fast, ref, rtol=0.0, atol=1e-6)
+
+
+def test_lidar_sees_a_known_box_and_the_walls() -> None:
+    world = _box_world()
+    # robot at (6, 8) facing +x: the box (rotated 0.3 rad, 1.0 x 0.6) is ahead; ray 0 hits its face
+    ranges = world.lidar((6.0, 8.0), 0.0)
+    assert 1.4 < ranges[0] < 2.0
+    # facing -x from near the left wall: ray 0 reaches the wall at x = 0
+    r = world.lidar((1.0, 6.5), math.pi)
+    assert r[0] == pytest.approx(1.0, abs=1e-9)
+    # nothing within range straight up from the bottom-right area
+    assert world.lidar((14.0, 1.0), math.pi / 2)[0] == pytest.approx(world.config.lidar_range)
+
+
+@pytest.mark.parametrize("level", [1, 2])
+def test_line_of_sight_matches_pymunk(level: int) -> None:
+    world = _world(level, 1)
+    rng = np.random.default_rng(7)
+    pts = _free_points(world, rng, 200)
+    blocked = 0
+    for a, b in zip(pts[::2], pts[1::2], strict=True):
+        fast = world.line_of_sight(a, b)
+        assert fast == world.line_of_sight_pymunk(a, b)
+        blocked += not fast
+    assert 0 < blocked < 100  # both outcomes exercised
+
+
+def test_line_of_sight_blocked_by_box() -> None:
+    world = _box_world()
+    assert not world.line_of_sight((6.0, 8.0), (10.0, 8.0))
+    assert not world.line_of_sight_pymunk((6.0, 8.0), (10.0, 8.0))
+    assert world.line_of_sight((6.0, 10.0), (10.0, 10.0))
+    assert world.line_of_sight((6.0, 6.0), (10.0, 6.0))
+
+
+@pytest.mark.parametrize("level", [1, 2])
+def test_collides_matches_pymunk(level: int) -> None:
+    world = _world(level, 2)
+    rng = np.random.default_rng(3)
+    w, h = world.arena
+    hits = 0
+    for p in rng.uniform([0.0, 0.0], [w, h], size=(400, 2)):
+        fast = world.collides(p, 0.3)
+        assert fast == world.collides_pymunk(p, 0.3)
+        hits += fast
+    assert 0 < hits < 400
+
+
+def _line(a: tuple[float, float], b: tuple[float, float], t0: float = 0.0, duration: float = 4.0) -> PolySegment:
+    pa, pb = np.asarray(a), np.asarray(b)
+    return PolySegment(t0, duration, np.stack([pa, (pb - pa) / duration]))
+
+
+def test_sweep_finds_a_straight_segment_through_a_box() -> None:
+    world = _box_world()
+    seg = _line((5.0, 8.0), (11.0, 8.0), t0=10.0)  # 1.5 m/s, through the box at (8, 8)
+    hit = world.sweep(seg)
+    assert hit is not None and hit.what == "box" and hit.obstacle == 0
+    # the box's nearest corner along y = 8 is at x > 7.4: the disc (r = 0.2) touches after x = 7.2
+    # and before the centre reaches the box's centre
+    assert 10.0 <= hit.t <= 10.0 + (8.0 - 5.0) / 1.5
+    # the true first contact: the disc's edge reaches the box's nearest point
+    first, _ = _dense_first_contact(world, seg, world.robot_radius)
+    assert math.isfinite(first)
+    assert hit.t <= first <= hit.t + seg.duration / world.config.sweep_min_chords
+    ref = world.sweep_pymunk(seg)
+    assert ref is not None and (ref.t, ref.what, ref.obstacle) == (hit.t, hit.what, hit.obstacle)
+    assert world.validator(seg) == ("collision",)
+
+
+def test_sweep_passes_a_clear_segment_and_respects_the_interval() -> None:
+    world = _box_world()
+    clear = _line((5.0, 10.0), (11.0, 10.0))
+    assert world.sweep(clear) is None
+    assert world.sweep_pymunk(clear) is None
+    assert world.validator(clear) == ()
+    through = _line((5.0, 8.0), (11.0, 8.0))
+    assert world.sweep(through, 0.0, 0.5) is None  # x in [5, 5.75]: before the box
+    with pytest.raises(ValueError, match="interval"):
+        world.sweep(through, 1.0, 0.5)
+    with pytest.raises(ValueError, match="interval"):
+        world.sweep(through, 0.0, 5.0)
+
+
+def test_sweep_hits_the_arena_wall() -> None:
+    world = _box_world()
+    hit = world.sweep(_line((1.0, 5.0), (-1.0, 5.0)))
+    assert hit is not None and hit.what == "arena" and hit.obstacle == -1
+    # the disc touches x = 0 when its centre reaches x = 0.2, i.e. at t = 1.6 s
+    assert hit.t <= 1.6 + 1e-9
+
+
+def _random_segments(world: World, rng: np.random.Generator, n: int) -> list[PolySegment]:
+    segs = []
+    starts = _free_points(world, rng, n, clearance=world.robot_radius + 0.01)
+    for p in starts:
+        c = np.zeros((6, 2))
+        c[0] = p
+        c[1] = rng.normal(0.0, 0.2, 2)
+        c[2] = rng.normal(0.0, 0.05, 2)
+        c[3] = rng.normal(0.0, 0.02, 2)
+        c[4] = rng.normal(0.0, 0.004, 2)
+        c[5] = rng.normal(0.0, 0.0005, 2)
+        segs.append(PolySegment(0.0, 4.0, c))
+    return segs
+
+
+def _dense_first_contact(world: World, seg: PolySegment, radius: float, num: int = 4001) -> tuple[float, float]:
+    """(first time the disc touches anything on a dense grid or inf, min clearance) by pymunk."""
+    ts, ps = seg.sample(num)
+    w, h = world.arena
+    first = math.inf
+    min_clear = math.inf
+    space = world.space
+    for t, p in zip(ts, ps, strict=True):
+        wall = min(p[0], w - p[0], p[1], h - p[1])
+        info = space.point_query_nearest(tuple(p), 10.0, pymunk.ShapeFilter(mask=CAT_OBSTACLE))
+        d = min(wall, info.distance if info is not None else math.inf)
+        min_clear = min(min_clear, d)
+        if d <= radius and first == math.inf:
+            first = float(t)
+    return first, min_clear
+
+
+@pytest.mark.parametrize("level", [1, 2])
+def test_sweep_never_misses_a_contact(level: int) -> None:
+    world = _world(level, 4)
+    rng = np.random.default_rng(level)
+    r = world.robot_radius
+    tol = world.config.sweep_tolerance
+    n_hits = 0
+    for seg in _random_segments(world, rng, 60):
+        hit = world.sweep(seg)
+        first, min_clear = _dense_first_contact(world, seg, r)
+        speed = float(np.abs(np.linalg.norm(seg.velocity(seg.sample(200)[0]), axis=1)).max())
+        slack = speed * seg.duration / 4000  # dense grid spacing in metres
+        if math.isfinite(first):
+            assert hit is not None, "missed contact"
+            assert hit.t <= first + 1e-9
+        if hit is not None:
+            n_hits += 1
+            assert min_clear <= r + tol + slack
+        ref = world.sweep_pymunk(seg)
+        assert (ref is None) == (hit is None)
+        if hit is not None and ref is not None:
+            assert ref.t == hit.t
+    assert 0 < n_hits < 60
+
+
+def test_sweep_batch_and_validate_batch_agree_with_single_sweeps() -> None:
+    world = _world(2, 5)
+    segs = _random_segments(world, np.random.default_rng(9), 30)
+    coeffs = np.stack([s.coeffs for s in segs])
+    t = world.sweep_batch(coeffs, 0.0, 4.0)
+    single = [world.sweep(s) for s in segs]
+    assert [math.isfinite(x) for x in t] == [h is not None for h in single]
+    verdicts = world.validate_batch(coeffs, 0.0, 4.0)
+    assert verdicts == [("collision",) if h is not None else () for h in single]
+    with pytest.raises(ValueError, match="coeffs"):
+        world.sweep_batch(np.zeros((3, 6)), 0.0, 4.0)
+    with pytest.raises(ValueError, match="duration"):
+        world.sweep_batch(coeffs, 0.0, -1.0)
+
+
+def test_robot_standing_inside_an_obstacle_is_a_collision() -> None:
+    world = _box_world()
+    hold = PolySegment.hold((8.0, 8.0), 0.0, 2.0)
+    hit = world.sweep(hold)
+    assert hit is not None and hit.t == 0.0 and hit.what == "box"
+    assert world.sweep(PolySegment.hold((6.0, 6.0), 0.0, 2.0)) is None
+
+
+def test_set_robot_moves_the_pymunk_body() -> None:
+    world = _box_world()
+    world.set_robot((3.0, 3.5))
+    assert world.robot_position.tolist() == [3.0, 3.5]
+    body_positions = [tuple(b.position) for b in world.space.bodies]
+    assert (3.0, 3.5) in body_positions
+    with pytest.raises(ValueError, match="robot position"):
+        world.set_robot((1.0, math.inf))
+    assert world.robot_position.tolist() == [3.0, 3.5]
+
+
+def test_lidar_in_a_large_arena_with_far_walls() -> None:
+    """Every primitive out of range: all rays report the maximum range, as pymunk does."""
+    world = World(level=1, arena_width=60.0, arena_height=60.0, num_obstacles=(0, 1, 1))
+    world.reset(np.random.default_rng(0), robot_start=(30.0, 30.0), obstacles=[Obstacle("circle", (5.0, 5.0), 0.0, (1.0, 1.0))])
+    ranges = world.lidar((30.0, 30.0), 0.0)
+    np.testing.assert_array_equal(ranges, np.full(world.config.lidar_rays, world.config.lidar_range))
+    np.testing.assert_allclose(ranges, world.lidar_pymunk((30.0, 30.0), 0.0), atol=1e-6)
