@@ -14,7 +14,8 @@ Prints, side by side (median over ``--repeats`` timed loops of ``--number`` call
 * ``accuracy``  -- the literal formulation's constraint error and ``cond(D)`` at
                    k = 0, 20, 50, 500 against the local-time error on the same chain;
 * ``stability`` -- ``spectral_radius`` of ``G`` for a few solver settings;
-* ``checks``    -- placeholder for the restrictions engineer (see :func:`bench_checks`).
+* ``checks``    -- us per ``Restrictions.check`` and per ``check_batch`` (K = 256), and
+                   candidates solved + checked per second, for a few limit settings.
 
 Sections are plain functions registered with :func:`section`; add one by decorating a function
 ``f(ctx: BenchContext) -> None`` that prints its own lines.
@@ -198,7 +199,40 @@ def bench_stability(ctx: BenchContext) -> None:
 # ---------------------------------------------------------------------------------------------
 @section("checks")
 def bench_checks(ctx: BenchContext) -> None:
-    print("  (not written yet: restriction check timings go here)")
+    """Restriction checks: single ``check`` and the batched solve + check at K = k_batch."""
+    from trajext_gym.core import Restrictions
+
+    s, seg, wps = ctx.solver, ctx.segment, ctx.waypoints
+    k = wps.shape[0]
+    n_single = max(ctx.number // 20, 100)
+    n_batch = max(ctx.number // 100, 30)
+    for label, r in [
+        ("speed+curvature (default)", Restrictions()),
+        ("all four limits", Restrictions(omega_max=1.0, a_max=1.0)),
+        ("default, samples=32", Restrictions(samples=32)),
+    ]:
+        coeffs = s.next_coeffs_batch(seg.coeffs, wps)
+        t_single = time_per_call(lambda r=r: r.check(seg), n_single, ctx.repeats)
+        t_check = time_per_call(lambda r=r, c=coeffs: r.check_batch(c, s.duration), n_batch, ctx.repeats)
+        t_both = time_per_call(
+            lambda r=r: r.check_batch(s.next_coeffs_batch(seg.coeffs, wps), s.duration),
+            n_batch,
+            ctx.repeats,
+        )
+        ok = r.check_batch(coeffs, s.duration).ok.mean()
+        print(f"  {label}  ({ok:.0%} of the candidates pass)")
+        print(f"    check(segment)                   {t_single * 1e6:8.1f} us")
+        print(f"    check_batch, K={k}              {t_check * 1e6:8.1f} us per call")
+        print(f"    solved + checked per second      {k / t_both:12,.0f}")
+    ctx.results.update(us_check=t_single * 1e6)
+    from trajext_gym.core import TrajectoryExtender
+
+    ex = TrajectoryExtender(s, Restrictions(), INITIAL_SEGMENT)
+    ex.extend([0.65, 0.1])
+    t_eval = time_per_call(lambda: ex.evaluate_batch(wps), n_batch, ctx.repeats)
+    t_one = time_per_call(lambda: ex.evaluate(ctx.waypoint), n_single, ctx.repeats)
+    print(f"  TrajectoryExtender.evaluate        {t_one * 1e6:8.1f} us")
+    print(f"  TrajectoryExtender.evaluate_batch  {t_eval * 1e6:8.1f} us per call (K={k})")
 
 
 def main(argv: list[str] | None = None) -> int:

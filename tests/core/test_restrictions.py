@@ -1,0 +1,300 @@
+"""Tests of CheckRestrictions: hand-computed limits, the terminal divergence, exactness, batching."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from trajext_gym.core import cases
+from trajext_gym.core.polynomial import PolySegment
+from trajext_gym.core.restrictions import LIMIT_NAMES, CheckResult, Restrictions
+from trajext_gym.core.solver import ExtensionSolver
+
+
+def _seg(rows: list[list[float]], duration: float = 4.0, t0: float = 0.0) -> PolySegment:
+    c = np.zeros((6, 2))
+    c[: len(rows)] = rows
+    return PolySegment(t0, duration, c)
+
+
+def _parabola(v0: float, beta: float, tc: float, duration: float = 4.0) -> PolySegment:
+    """x = v0 (tau - tc), y = beta (tau - tc)^2: v = (v0, 2 beta (tau - tc)), a = (0, 2 beta).
+
+    kappa = 2 beta v0 / (v0^2 + 4 beta^2 u^2)^1.5 (max 2 beta / v0^2 at u = 0), omega = kappa |v|
+    (max 2 beta / v0), |a| = 2 beta, |v| max at the end farther from tc.
+    """
+    return _seg([[-v0 * tc, beta * tc**2], [v0, -2 * beta * tc], [0.0, beta]], duration)
+
+
+def _brute(seg: PolySegment, v_curv: float = 0.05, num: int = 1_000_001) -> dict[str, float]:
+    ts = np.linspace(seg.t0, seg.t_end, num)
+    v = seg.velocity(ts)
+    a = seg.acceleration(ts)
+    sp = np.hypot(v[:, 0], v[:, 1])
+    cr = np.abs(v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0])
+    m = sp > v_curv
+    return {
+        "speed": float(sp.max()),
+        "curvature": float((cr[m] / sp[m] ** 3).max()) if m.any() else 0.0,
+        "acceleration": float(np.hypot(a[:, 0], a[:, 1]).max()),
+    }
+
+
+# -- validation -------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"v_max": 0.0}, "v_max"),
+        ({"v_max": -1.0}, "v_max"),
+        ({"v_max": math.inf}, "v_max"),
+        ({"v_max": None}, "v_max"),
+        ({"c_max": math.nan}, "c_max"),
+        ({"c_max": 0.0}, "c_max"),
+        ({"v_curv": -0.01}, "v_curv"),
+        ({"v_curv": math.inf}, "v_curv"),
+        ({"omega_max": -1.0}, "omega_max"),
+        ({"a_max": 0.0}, "a_max"),
+        ({"a_max": "1"}, "a_max"),
+        ({"samples": 2}, "samples"),
+        ({"samples": 16.5}, "samples"),
+    ],
+)
+def test_invalid_limits_raise_naming_the_field(kwargs: dict[str, object], field: str) -> None:
+    with pytest.raises(ValueError, match=field):
+        Restrictions(**kwargs)  # type: ignore[arg-type]
+
+
+def test_unknown_keyword_is_an_error() -> None:
+    with pytest.raises(TypeError):
+        Restrictions(vmax=0.4)  # type: ignore[call-arg]
+
+
+def test_v_curv_zero_and_disabled_curvature_are_allowed() -> None:
+    r = Restrictions(v_curv=0.0, c_max=None)
+    assert r.active_limits() == {"speed": 0.4}
+
+
+def test_check_batch_rejects_bad_input() -> None:
+    r = Restrictions()
+    with pytest.raises(ValueError, match="shape"):
+        r.check_batch(np.zeros((6, 2)), 4.0)
+    bad = np.zeros((3, 6, 2))
+    bad[1, 2, 0] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        r.check_batch(bad, 4.0)
+    with pytest.raises(ValueError, match="duration"):
+        r.check_batch(np.zeros((3, 6, 2)), 0.0)
+
+
+def test_check_rejects_bad_interval() -> None:
+    with pytest.raises(ValueError, match="interval"):
+        Restrictions().check(cases.INITIAL_SEGMENT, 2.0, 1.0)
+
+
+# -- hand-computed cases ----------------------------------------------------------------------
+def test_straight_segment_ending_at_rest_passes() -> None:
+    # Eq. 27: x = t^3/40 - 3 t^4/640; v = 3t^2/40 - 3t^3/160, max at t = 8/3: 8/45 m/s.
+    res = Restrictions(omega_max=1.0).check(cases.INITIAL_SEGMENT)
+    assert res.ok
+    assert res.violations == ()
+    assert res.max_speed == pytest.approx(8 / 45, abs=1e-12)
+    assert res.max_curvature == 0.0
+    assert res.max_turn_rate == 0.0
+    # a = 3t/20 - 9t^2/160: |a| max at the ends, 0.3 m/s^2 at t = 4
+    assert res.max_acceleration == pytest.approx(0.3, abs=1e-12)
+
+
+@pytest.mark.parametrize(("speed", "ok"), [(0.3999, True), (0.4001, False), (0.4, True)])
+def test_constant_speed_line_against_v_max(speed: float, ok: bool) -> None:
+    angle = 0.7
+    seg = _seg([[1.0, 2.0], [speed * math.cos(angle), speed * math.sin(angle)]])
+    res = Restrictions().check(seg)
+    assert res.ok is ok
+    assert res.max_speed == pytest.approx(speed, rel=1e-12)
+    assert res.margins["speed"] == pytest.approx(0.4 - speed, abs=1e-12)
+    assert res.violations == (() if ok else ("speed",))
+
+
+@pytest.mark.parametrize("delta", [1e-9, -1e-9])
+def test_interior_speed_maximum_just_above_or_below_is_decided_exactly(delta: float) -> None:
+    # v_x = vm - g (tau - tc)^2 with tc off the grid: max vm at tau = tc, strictly interior.
+    vm, g, tc = 0.4 + delta, 0.01, 1.2345
+    # x = vm tau - g/3 (tau - tc)^3 expanded in powers of tau
+    c0 = g / 3 * tc**3
+    c1 = vm - g * tc**2
+    c2 = g * tc
+    c3 = -g / 3
+    seg = _seg([[c0, 0.0], [c1, 0.0], [c2, 0.0], [c3, 0.0]])
+    res = Restrictions().check(seg)
+    assert res.max_speed == pytest.approx(vm, abs=1e-12)
+    assert res.ok is (delta < 0)
+
+
+@pytest.mark.parametrize("tc", [1.7, 0.03, 2.0, 3.99])
+def test_parabola_curvature_turn_rate_and_acceleration(tc: float) -> None:
+    v0, beta = 0.3, 0.05
+    res = Restrictions(omega_max=1.0, a_max=1.0).check(_parabola(v0, beta, tc))
+    assert res.max_curvature == pytest.approx(2 * beta / v0**2, rel=1e-9)
+    assert res.max_turn_rate == pytest.approx(2 * beta / v0, rel=1e-9)
+    assert res.max_acceleration == pytest.approx(2 * beta, rel=1e-12)
+    u = max(tc, 4.0 - tc)
+    assert res.max_speed == pytest.approx(math.hypot(v0, 2 * beta * u), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "expected"),
+    [
+        ({"c_max": 1.0}, ("curvature",)),  # kappa max = 1.111
+        ({"c_max": 1.2}, ()),
+        ({"omega_max": 0.3}, ("turn_rate",)),  # omega max = 1/3
+        ({"omega_max": 0.34}, ()),
+        ({"a_max": 0.099}, ("acceleration",)),  # |a| = 0.1
+        ({"a_max": 0.101}, ()),
+        ({"v_max": 0.35, "c_max": 1.0, "a_max": 0.05}, ("speed", "curvature", "acceleration")),
+    ],
+)
+def test_violations_and_margins(kwargs: dict[str, float], expected: tuple[str, ...]) -> None:
+    v0, beta = 0.3, 0.05
+    values = {
+        "speed": math.hypot(v0, 2 * beta * 2.3),
+        "curvature": 2 * beta / v0**2,
+        "turn_rate": 2 * beta / v0,
+        "acceleration": 2 * beta,
+    }
+    r = Restrictions(**kwargs)
+    res = r.check(_parabola(v0, beta, 1.7))
+    assert res.violations == expected
+    assert res.ok is (expected == ())
+    assert set(res.margins) == set(r.active_limits())
+    for name, limit in r.active_limits().items():
+        assert res.margins[name] == pytest.approx(limit - values[name], rel=1e-8, abs=1e-12)
+        assert (res.margins[name] < 0) is (name in expected)
+
+
+def test_sub_interval_check() -> None:
+    seg = _seg([[0.0, 0.0], [0.0, 0.0], [0.1, 0.0]], t0=5.0)  # v = 0.2 tau
+    assert Restrictions().check(seg, 5.0, 6.0).max_speed == pytest.approx(0.2, abs=1e-12)
+    whole = Restrictions().check(seg)
+    assert whole.max_speed == pytest.approx(0.8, abs=1e-12)
+    assert whole.violations == ("speed",)
+
+
+# -- standstill and the terminal divergence ---------------------------------------------------
+@pytest.mark.parametrize("degree", [0, 5])
+def test_standing_still_is_finite_and_ok(degree: int) -> None:
+    c = np.zeros((degree + 1, 2))
+    c[0] = [0.3, -0.2]
+    res = Restrictions(omega_max=0.1, a_max=0.1).check(PolySegment(2.0, 4.0, c))
+    assert res.ok
+    for value in (res.max_speed, res.max_curvature, res.max_turn_rate, res.max_acceleration):
+        assert value == 0.0
+
+
+def test_case2_terminal_divergence_gives_no_false_rejection_and_no_nan() -> None:
+    seg = cases.run_case("case2").segments[1]
+    # the divergence is real: kappa ~ K/(T - tau) near the stop (PAPER_NOTES)
+    tau = np.array([seg.t_end - 0.01])
+    v, a = seg.velocity(tau)[0], seg.acceleration(tau)[0]
+    assert abs(v[0] * a[1] - v[1] * a[0]) / np.hypot(*v) ** 3 > 40.0
+    res = Restrictions(omega_max=1.0).check(seg)
+    assert res.ok, res
+    values = [res.max_speed, res.max_curvature, res.max_turn_rate, res.max_acceleration]
+    assert all(math.isfinite(x) for x in values)
+    assert res.max_curvature == pytest.approx(_brute(seg)["curvature"], rel=1e-6)
+    # the literal Eq. 25 (v_curv = 0) rejects it, with finite numbers
+    literal = Restrictions(v_curv=0.0).check(seg)
+    assert literal.violations == ("curvature",)
+    assert math.isfinite(literal.max_curvature)
+
+
+def test_turn_rate_at_the_stop_is_finite_and_continuous() -> None:
+    seg = cases.run_case("case2").segments[1]
+    # omega from the plain formula converges as tau -> T (PAPER_NOTES: about 0.13 rad/s)
+    ts = seg.t_end - np.array([1e-2, 1e-3, 1e-4])
+    v, a = seg.velocity(ts), seg.acceleration(ts)
+    omega = np.abs(v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.sum(v * v, axis=1)
+    # a check of only the last 1 ms must report the (continuous) value there
+    r = Restrictions(omega_max=1.0)
+    tail = r.check(seg, seg.t_end - 1e-3, seg.t_end)
+    assert math.isfinite(tail.max_turn_rate)
+    assert 0.12 < tail.max_turn_rate < 0.14
+    assert tail.max_turn_rate == pytest.approx(max(omega[1], omega[2]), rel=1e-3)
+    # and a segment whose velocity vanishes in the middle (a cusp-free stop-and-go in x)
+    stopgo = _seg([[0.0, 0.0], [0.0, 0.0], [0.0, 0.01], [0.02, 0.0], [-0.005, 0.0]])
+    res = r.check(stopgo)
+    assert all(math.isfinite(x) for x in (res.max_turn_rate, res.max_curvature))
+
+
+@pytest.mark.parametrize("name", ["case1", "case2", "case4"])
+def test_paper_segments_agree_with_brute_force(name: str) -> None:
+    r = Restrictions(a_max=10.0)
+    for seg in cases.run_case(name).segments:
+        res = r.check(seg)
+        bf = _brute(seg)
+        assert bf["speed"] - res.speed_error_bound - 1e-12 <= res.max_speed <= bf["speed"] + 1e-9
+        assert res.max_acceleration == pytest.approx(bf["acceleration"], rel=1e-9, abs=1e-12)
+        assert res.max_curvature == pytest.approx(bf["curvature"], rel=1e-4, abs=1e-12)
+
+
+# -- batching -----------------------------------------------------------------------------------
+def _candidates(k: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    solver = ExtensionSolver()
+    current = cases.run_case("case1").segments[2]
+    wps = current.end_position + np.array([0.25, 0.0]) + rng.uniform(-0.3, 0.3, size=(k, 2))
+    return solver.next_coeffs_batch(current.coeffs, wps)
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"omega_max": 1.0, "a_max": 0.5}])
+def test_batched_equals_single(kwargs: dict[str, float]) -> None:
+    coeffs = _candidates(40, seed=1)
+    r = Restrictions(**kwargs)
+    batch = r.check_batch(coeffs, 4.0)
+    assert len(batch) == 40
+    assert batch.violation_mask.shape == (40, len(LIMIT_NAMES))
+    assert 0 < int(batch.ok.sum()) < 40  # the fixture exercises both verdicts
+    names = batch.all_violations()
+    for i in range(40):
+        assert names[i] == batch.violations(i)
+        assert (names[i] == ()) is bool(batch.ok[i])
+        single = r.check(PolySegment(0.0, 4.0, coeffs[i]))
+        from_batch = batch.result(i)
+        assert isinstance(from_batch, CheckResult)
+        assert single.ok == from_batch.ok
+        assert single.violations == from_batch.violations
+        for field in ("max_speed", "max_curvature", "max_turn_rate", "max_acceleration"):
+            assert getattr(single, field) == pytest.approx(getattr(from_batch, field), rel=1e-12, abs=1e-15)
+
+
+def test_batch_results_never_nan() -> None:
+    coeffs = _candidates(64, seed=2)
+    coeffs[0] = 0.0  # a standstill among them
+    b = Restrictions(omega_max=1.0, a_max=1.0).check_batch(coeffs, 4.0)
+    for arr in (b.max_speed, b.max_curvature, b.max_turn_rate, b.max_acceleration):
+        assert np.all(np.isfinite(arr))
+
+
+_scales = np.array([1.0, 0.3, 0.1, 0.03, 0.01, 0.003])
+
+
+@given(
+    st.lists(
+        st.floats(-1.0, 1.0, allow_nan=False, allow_infinity=False), min_size=12, max_size=12
+    ),
+    st.floats(0.5, 6.0),
+)
+def test_max_speed_matches_brute_force(raw: list[float], duration: float) -> None:
+    c = np.array(raw).reshape(6, 2) * _scales[:, None]
+    seg = PolySegment(0.0, duration, c)
+    res = Restrictions().check(seg)
+    ts = np.linspace(0.0, duration, 1_000_001)
+    brute = float(np.hypot(*seg.velocity(ts).T).max())
+    # the guarantee: attained (<= the true max, itself within the brute grid's tiny error of
+    # the brute maximum) and at most speed_error_bound below the true max (>= brute max)
+    assert res.max_speed <= brute + 1e-9
+    assert res.max_speed >= brute - res.speed_error_bound - 1e-12
+    assert res.speed_error_bound >= 0.0

@@ -1,0 +1,492 @@
+"""Algorithm 1 of the paper (iterative trajectory extension) as a state machine.
+
+See :class:`TrajectoryExtender`. Segment-local time throughout (``shared/PAPER_NOTES.md``).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trajext_gym.core.polynomial import PiecewiseTrajectory, PolySegment
+from trajext_gym.core.restrictions import BatchCheckResult, CheckResult, Restrictions
+from trajext_gym.core.solver import ExtensionSolver
+
+__all__ = [
+    "BatchEvaluation",
+    "BatchValidator",
+    "Designator",
+    "Evaluation",
+    "ExtenderState",
+    "ExtensionResult",
+    "TrajectoryExtender",
+    "Validator",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Extra acceptance test: names of the failed checks for a candidate segment (empty = ok).
+Validator = Callable[[PolySegment], tuple[str, ...]]
+
+#: A designator for :meth:`TrajectoryExtender.extend_with`: called with the attempt number
+#: (0, 1, ...) and the previous attempt's :class:`Evaluation` (None on the first attempt);
+#: returns a waypoint ``(2,)`` [m] or None (DesignateWaypoint returned NONE).
+Designator = Callable[[int, "Evaluation | None"], "ArrayLike | None"]
+
+_TIME_TOL = 1e-9  # s: tolerance when comparing decision times with segment times
+
+
+@runtime_checkable
+class BatchValidator(Protocol):
+    """A validator that can also check many candidates in one call."""
+
+    def __call__(self, segment: PolySegment) -> tuple[str, ...]: ...
+
+    def validate_batch(
+        self, coeffs: FloatArray, t0: float, duration: float
+    ) -> list[tuple[str, ...]]: ...
+
+
+class ExtenderState(enum.Enum):
+    """Algorithm 1's state: extending every ``dt`` (EXECUTE) or stopped / stopping (STOP)."""
+
+    EXECUTE = "execute"
+    STOP = "stop"
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """What-if result for one designated waypoint (no state change).
+
+    Attributes:
+        ok: the candidate passes the restrictions and the validator.
+        segment: the candidate segment, or None when there is none (coasting to a stop).
+        check: the restrictions' verdict, or None without a candidate.
+        violations: failed limit names (``"speed"``, ...), then validator names (e.g.
+            ``"collision"``); ``("coasting",)`` when no candidate exists yet.
+    """
+
+    ok: bool
+    segment: PolySegment | None
+    check: CheckResult | None
+    violations: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class BatchEvaluation:
+    """What-if results for ``K`` waypoints.
+
+    Attributes:
+        ok: ``(K,)`` bools.
+        coeffs: ``(K, n+1, 2)`` candidate coefficients (local time), or None while coasting.
+        t0: start time of every candidate [s]; duration: their length [s].
+        check: the batched restriction verdicts, or None while coasting.
+        violations: per candidate, as in :class:`Evaluation`.
+    """
+
+    ok: NDArray[np.bool_]
+    coeffs: FloatArray | None
+    t0: float
+    duration: float
+    check: BatchCheckResult | None
+    violations: list[tuple[str, ...]]
+
+    def __len__(self) -> int:
+        return int(self.ok.shape[0])
+
+    def segment(self, i: int) -> PolySegment | None:
+        """Candidate ``i`` as a :class:`PolySegment` (None while coasting)."""
+        if self.coeffs is None:
+            return None
+        return PolySegment(self.t0, self.duration, self.coeffs[i])
+
+
+@dataclass(frozen=True)
+class ExtensionResult:
+    """Outcome of one decision (:meth:`TrajectoryExtender.extend`, ``restart``, ``extend_with``).
+
+    Attributes:
+        accepted: a new segment was committed.
+        state: the state after the decision.
+        segment: the committed segment (None if nothing was committed).
+        evaluation: the evaluation of the last candidate tried (None for NONE / coasting).
+        reason: ``"extended"``, ``"restarted"``, ``"none"`` (designator returned NONE),
+            ``"rejected"`` (the candidate failed; see ``evaluation.violations``), or
+            ``"coasting"`` (stopped, still driving to the stop point: no candidate possible).
+        t: the decision time [s] (the junction of the committed segment, if any).
+        candidates: how many waypoints were evaluated for this decision.
+    """
+
+    accepted: bool
+    state: ExtenderState
+    segment: PolySegment | None
+    evaluation: Evaluation | None
+    reason: str
+    t: float
+    candidates: int = 0
+
+
+def _waypoint(waypoint: ArrayLike, what: str = "waypoint") -> FloatArray:
+    w = np.asarray(waypoint, dtype=np.float64)
+    if w.shape != (2,):
+        raise ValueError(f"{what} must have shape (2,), got {w.shape}")
+    if not np.all(np.isfinite(w)):
+        raise ValueError(f"{what} must be finite, got {w.tolist()}")
+    return w
+
+
+class TrajectoryExtender:
+    """Algorithm 1 (iterative trajectory extension) as a state machine driven step by step.
+
+    Args:
+        solver: the :class:`ExtensionSolver` (its ``n``, ``m``, ``dt`` fix every segment).
+        restrictions: the :class:`Restrictions` each candidate must meet.
+        initial_segment: the phase's first segment (e.g. the paper's Eq. 27); it must last
+            ``m * dt`` and have degree ``<= n``. The extender starts in EXECUTE, its first
+            decision time being ``initial_segment.t0 + dt``.
+        start_position: instead of an initial segment, start at rest at this ``(2,)`` position
+            [m] at time ``t0`` in STOP: the first accepted waypoint is a restart from rest.
+            Exactly one of ``initial_segment`` / ``start_position`` must be given.
+        t0: start time [s] with ``start_position`` (ignored otherwise; use the segment's t0).
+        validator: optional extra acceptance test (e.g. the world's collision sweep),
+            ``validator(segment) -> tuple of failed check names``; if it also has
+            ``validate_batch(coeffs (K, n+1, 2), t0, duration) -> list[tuple[str, ...]]``,
+            :meth:`evaluate_batch` uses that.
+
+    Design choices (where the paper leaves room):
+
+    * **Checked interval**: the whole candidate segment ``[t0, t0 + m dt]``, not only the part
+      that will be driven before the next junction: any accepted segment may turn out to be
+      the last one and be driven to its stop point.
+    * **Validator order**: the validator is called only for candidates that pass the
+      restrictions (it is typically the expensive part); a candidate failing the restrictions
+      reports only the restriction violations.
+    * **Decision times** are spaced by ``dt``: :attr:`t` is the next decision time (the next
+      junction). Every :meth:`extend` / :meth:`restart` / :meth:`extend_with` call is one
+      decision and advances :attr:`t` by ``dt`` whatever the outcome.
+    * **STOP**: a rejected waypoint (no candidate qualified) or ``None`` (DesignateWaypoint
+      returned NONE) sets STOP: the robot drives the current segment to its end (its stop
+      point, zero velocity) and holds there. While ``t`` is before that end (only possible when
+      ``m > 2``) no candidate exists ("coasting"). Once at rest, a waypoint is a **restart
+      from rest** (``solver.restart_segment(stop_position, wp, t)``) at the current decision
+      time; it starts a new phase (``k = 0``) in EXECUTE. A rejected restart stays in STOP.
+    * :meth:`restart` commits a *given* segment (the paper's Eqs. 29/31) or a waypoint's
+      restart segment; it requires being at rest and the segment to start at :attr:`t`.
+    * **Retry loop** (:meth:`extend_with`): a deterministic budget of ``max_candidates``
+      waypoints per decision, optionally also a wall-clock ``time_budget`` (the paper's
+      ``Delta tau <= Delta t``, non-deterministic, off by default).
+    * **Bad input** (NaN/inf waypoint, wrong shape, wrong segment) raises ``ValueError`` and
+      leaves the state unchanged.
+
+    The driven (resultant) trajectory is :attr:`trajectory`: each segment is driven from its
+    junction until the next one takes over, the last one to its end, with holds in between.
+    """
+
+    def __init__(
+        self,
+        solver: ExtensionSolver,
+        restrictions: Restrictions,
+        initial_segment: PolySegment | None = None,
+        *,
+        start_position: ArrayLike | None = None,
+        t0: float = 0.0,
+        validator: Validator | None = None,
+    ) -> None:
+        if not isinstance(solver, ExtensionSolver):
+            raise ValueError(f"solver must be an ExtensionSolver, got {type(solver).__name__}")
+        if not isinstance(restrictions, Restrictions):
+            raise ValueError(
+                f"restrictions must be a Restrictions, got {type(restrictions).__name__}"
+            )
+        if validator is not None and not callable(validator):
+            raise ValueError("validator must be callable (segment -> tuple of failed names)")
+        if (initial_segment is None) == (start_position is None):
+            raise ValueError("give exactly one of initial_segment and start_position")
+        self._solver = solver
+        self._restrictions = restrictions
+        self._validator = validator
+        self._trajectory = PiecewiseTrajectory()
+        self._k = 0
+        self._current: PolySegment | None
+        if initial_segment is not None:
+            self._check_phase_segment(initial_segment, "initial_segment")
+            self._current = initial_segment
+            self._trajectory.append(initial_segment)
+            self._state = ExtenderState.EXECUTE
+            self._t = initial_segment.t0 + solver.dt
+            self._origin = initial_segment.t0
+            self._rest_position = initial_segment.end_position
+        else:
+            t0 = float(t0)
+            if not math.isfinite(t0):
+                raise ValueError(f"t0 must be finite, got {t0}")
+            self._rest_position = _waypoint(start_position, "start_position")  # type: ignore[arg-type]
+            self._current = None
+            self._state = ExtenderState.STOP
+            self._t = t0
+            self._origin = t0
+
+    # -- inspection ---------------------------------------------------------------------------
+    @property
+    def solver(self) -> ExtensionSolver:
+        return self._solver
+
+    @property
+    def restrictions(self) -> Restrictions:
+        return self._restrictions
+
+    @property
+    def state(self) -> ExtenderState:
+        return self._state
+
+    @property
+    def t(self) -> float:
+        """The next decision time [s] (the junction of the next segment)."""
+        return self._t
+
+    @property
+    def k(self) -> int:
+        """Number of extensions since the current phase's initial (or restart) segment."""
+        return self._k
+
+    @property
+    def current_segment(self) -> PolySegment | None:
+        """The last committed segment (None before the first one with ``start_position``)."""
+        return self._current
+
+    @property
+    def stop_time(self) -> float:
+        """When the robot is at rest if nothing more is accepted [s]: the current segment's end."""
+        return self._origin if self._current is None else self._current.t_end
+
+    @property
+    def stop_position(self) -> FloatArray:
+        """Where the robot comes to rest if nothing more is accepted [m]."""
+        return self._rest_position.copy()
+
+    @property
+    def at_rest(self) -> bool:
+        """In STOP and the stop point is reached at the current decision time."""
+        return self._state is ExtenderState.STOP and self._t >= self.stop_time - _TIME_TOL
+
+    @property
+    def trajectory(self) -> PiecewiseTrajectory:
+        """The driven (resultant) trajectory so far (do not modify it)."""
+        return self._trajectory
+
+    def position(self, t: ArrayLike) -> FloatArray:
+        """Planned position [m] at absolute time(s) ``t`` (holding still after the last segment)."""
+        return self._query(t, 0)
+
+    def velocity(self, t: ArrayLike) -> FloatArray:
+        """Planned velocity [m/s] at absolute time(s) ``t``."""
+        return self._query(t, 1)
+
+    def _query(self, t: ArrayLike, order: int) -> FloatArray:
+        if len(self._trajectory) == 0:
+            arr = np.asarray(t, dtype=np.float64)
+            base = self._rest_position if order == 0 else np.zeros(2)
+            return np.broadcast_to(base, (*arr.shape, 2)).copy()
+        return self._trajectory.position(t) if order == 0 else self._trajectory.velocity(t)
+
+    def __repr__(self) -> str:
+        return f"TrajectoryExtender(state={self._state.name}, t={self._t:g}, k={self._k})"
+
+    # -- evaluation (no state change) ---------------------------------------------------------
+    def _check_phase_segment(self, segment: PolySegment, what: str) -> None:
+        if not isinstance(segment, PolySegment):
+            raise ValueError(f"{what} must be a PolySegment, got {type(segment).__name__}")
+        if segment.degree > self._solver.n:
+            raise ValueError(f"{what} has degree {segment.degree} > solver degree {self._solver.n}")
+        if abs(segment.duration - self._solver.duration) > _TIME_TOL * max(1.0, segment.duration):
+            raise ValueError(
+                f"{what} lasts {segment.duration:g} s; segments must last m*dt = "
+                f"{self._solver.duration:g} s"
+            )
+
+    def _validate(self, segment: PolySegment) -> tuple[str, ...]:
+        if self._validator is None:
+            return ()
+        return tuple(self._validator(segment))
+
+    def _evaluate_segment(self, segment: PolySegment) -> Evaluation:
+        check = self._restrictions.check(segment)
+        if not check.ok:
+            return Evaluation(False, segment, check, check.violations)
+        failed = self._validate(segment)
+        return Evaluation(not failed, segment, check, failed)
+
+    def evaluate(self, waypoint: ArrayLike) -> Evaluation:
+        """The candidate for ``waypoint`` at the current decision time and its verdict.
+
+        No state change. Raises ``ValueError`` for a non-finite or mis-shaped waypoint.
+        """
+        w = _waypoint(waypoint)
+        if self._state is ExtenderState.EXECUTE:
+            assert self._current is not None
+            cand = self._solver.next_segment(self._current, w)
+        elif self.at_rest:
+            cand = self._solver.restart_segment(self._rest_position, w, self._t)
+        else:
+            return Evaluation(False, None, None, ("coasting",))
+        return self._evaluate_segment(cand)
+
+    def evaluate_batch(self, waypoints: ArrayLike) -> BatchEvaluation:
+        """Candidates and verdicts for ``waypoints (K, 2)`` in one vectorised call; no state change."""
+        w = np.asarray(waypoints, dtype=np.float64)
+        if w.ndim != 2 or w.shape[1] != 2:
+            raise ValueError(f"waypoints must have shape (K, 2), got {w.shape}")
+        if not np.all(np.isfinite(w)):
+            bad = np.flatnonzero(~np.all(np.isfinite(w), axis=1))
+            raise ValueError(f"waypoints must be finite; rows {bad[:10].tolist()} are not")
+        k = w.shape[0]
+        duration = self._solver.duration
+        if self._state is ExtenderState.EXECUTE:
+            assert self._current is not None
+            coeffs = self._solver.next_coeffs_batch(self._current.coeffs, w)
+        elif self.at_rest:
+            coeffs = self._solver.restart_coeffs_batch(self._rest_position, w)
+        else:
+            return BatchEvaluation(
+                np.zeros(k, dtype=bool), None, self._t, duration, None, [("coasting",)] * k
+            )
+        check = self._restrictions.check_batch(coeffs, duration)
+        ok = check.ok.copy()
+        violations = check.all_violations()
+        idx = np.flatnonzero(ok)
+        if self._validator is not None and idx.shape[0]:
+            if isinstance(self._validator, BatchValidator):
+                failed = list(self._validator.validate_batch(coeffs[idx], self._t, duration))
+                if len(failed) != idx.shape[0]:
+                    raise ValueError(
+                        f"validate_batch returned {len(failed)} results for {idx.shape[0]} candidates"
+                    )
+            else:
+                failed = [self._validate(PolySegment(self._t, duration, coeffs[i])) for i in idx]
+            for i, f in zip(idx, failed, strict=True):
+                f = tuple(f)
+                if f:
+                    ok[i] = False
+                    violations[i] = f
+        return BatchEvaluation(ok, coeffs, self._t, duration, check, violations)
+
+    # -- decisions (state changes) ------------------------------------------------------------
+    def _commit(self, segment: PolySegment, restart: bool) -> None:
+        if len(self._trajectory) == 0 and segment.t0 > self._origin + _TIME_TOL:
+            self._trajectory.append(
+                PolySegment.hold(self._rest_position, self._origin, segment.t0 - self._origin)
+            )
+        self._trajectory.cut_and_append(segment.t0, segment)
+        self._current = segment
+        self._rest_position = segment.end_position
+        self._state = ExtenderState.EXECUTE
+        self._k = 0 if restart else self._k + 1
+
+    def _decide(self, evaluation: Evaluation | None, candidates: int) -> ExtensionResult:
+        """Apply one decision at ``self._t`` and advance the decision time by ``dt``."""
+        t = self._t
+        was_executing = self._state is ExtenderState.EXECUTE
+        if evaluation is None:
+            self._state = ExtenderState.STOP
+            reason = "none"
+            result_seg = None
+            accepted = False
+        elif evaluation.segment is None:
+            reason, result_seg, accepted = "coasting", None, False
+        elif evaluation.ok:
+            self._commit(evaluation.segment, restart=not was_executing)
+            reason = "extended" if was_executing else "restarted"
+            result_seg, accepted = evaluation.segment, True
+        else:
+            self._state = ExtenderState.STOP
+            reason, result_seg, accepted = "rejected", None, False
+        self._t = t + self._solver.dt
+        return ExtensionResult(accepted, self._state, result_seg, evaluation, reason, t, candidates)
+
+    def extend(self, waypoint: ArrayLike | None) -> ExtensionResult:
+        """One decision: extend with ``waypoint`` (or restart from rest when stopped).
+
+        ``None`` means DesignateWaypoint returned NONE: STOP (the robot drives the current
+        segment to its stop point). A rejected waypoint also means STOP. Advances :attr:`t` by
+        ``dt`` in all cases. Bad input raises ``ValueError`` with the state unchanged.
+        """
+        if waypoint is None:
+            return self._decide(None, 0)
+        ev = self.evaluate(waypoint)
+        return self._decide(ev, 1 if ev.segment is not None else 0)
+
+    def extend_with(
+        self,
+        designator: Designator,
+        max_candidates: int = 8,
+        time_budget: float | None = None,
+    ) -> ExtensionResult:
+        """Algorithm 1's retry loop for one decision.
+
+        Asks ``designator(attempt, previous_evaluation)`` for up to ``max_candidates`` waypoints
+        (and, if ``time_budget`` [s] is given, stops asking once that much wall-clock time has
+        passed) and commits the first accepted one. ``None`` from the designator means NONE
+        (STOP). If no candidate qualifies, STOP. While coasting to a stop the designator is not
+        called. A bad waypoint from the designator raises ``ValueError`` with the state unchanged.
+        """
+        if isinstance(max_candidates, bool) or not isinstance(max_candidates, (int, np.integer)):
+            raise ValueError(f"max_candidates must be an int, got {max_candidates!r}")
+        if max_candidates < 1:
+            raise ValueError(f"max_candidates must be >= 1, got {max_candidates}")
+        if time_budget is not None and not (math.isfinite(time_budget) and time_budget > 0.0):
+            raise ValueError(f"time_budget must be finite and > 0 [s], got {time_budget!r}")
+        if self._state is ExtenderState.STOP and not self.at_rest:
+            return self._decide(Evaluation(False, None, None, ("coasting",)), 0)
+        start = time.perf_counter()
+        last: Evaluation | None = None
+        for attempt in range(int(max_candidates)):
+            wp = designator(attempt, last)
+            if wp is None:
+                return self._decide(None, attempt)
+            last = self.evaluate(wp)
+            if last.ok:
+                break
+            if time_budget is not None and time.perf_counter() - start > time_budget:
+                break
+        assert last is not None
+        return self._decide(last, attempt + 1)
+
+    def restart(self, segment_or_waypoint: PolySegment | ArrayLike) -> ExtensionResult:
+        """Explicit restart at the current decision time, from rest.
+
+        With a :class:`PolySegment` (e.g. the paper's Eq. 29 or 31 restart segment), it must
+        start at :attr:`t` at the stop position with zero velocity and last ``m * dt``; it is
+        checked like any candidate. With a waypoint ``(2,)``, the solver's restart segment is
+        used. Requires being at rest (:attr:`at_rest`), else ``ValueError``. Advances :attr:`t`.
+        """
+        if not self.at_rest:
+            raise ValueError(
+                f"restart needs the robot at rest (state {self._state.name}, t={self._t:g}, "
+                f"stop time {self.stop_time:g})"
+            )
+        if isinstance(segment_or_waypoint, PolySegment):
+            seg = segment_or_waypoint
+            self._check_phase_segment(seg, "restart segment")
+            if abs(seg.t0 - self._t) > _TIME_TOL * max(1.0, abs(self._t)):
+                raise ValueError(
+                    f"restart segment starts at {seg.t0:g} s, the decision time is {self._t:g} s"
+                )
+            p0 = seg.position(seg.t0)
+            if not np.allclose(p0, self._rest_position, rtol=0.0, atol=1e-9):
+                raise ValueError(
+                    f"restart segment starts at {p0.tolist()}, the robot rests at "
+                    f"{self._rest_position.tolist()}"
+                )
+            if not np.allclose(seg.velocity(seg.t0), 0.0, rtol=0.0, atol=1e-9):
+                raise ValueError("restart segment must start with zero velocity")
+            ev = self._evaluate_segment(seg)
+        else:
+            ev = self.evaluate(segment_or_waypoint)
+        return self._decide(ev, 1)
