@@ -6,8 +6,13 @@ Prints, for each difficulty level: lidar (numpy fast path vs one pymunk segment 
 sweep of one committed segment over one decision step (2 s of a 4-s quintic), the same sweep
 through pymunk thick-segment queries, a batched sweep of 16 candidate segments, line of sight
 robot -> leader, step_leader(2.0), collides, reset, and the sum of the per-step calls (leader +
-sweep + lidar + line of sight). Timings are the best of 5 rounds (the least disturbed by other
+sweep + lidar + line of sight). The start position is often in the open, so "lidar rnd" and
+"sweep rnd" average the lidar and the 2-s sweep over 50 random free positions (cluttered and
+open, sweeps hitting or not). Timings are the best of 5 rounds (the least disturbed by other
 load on the shared machine); still, run it more than once.
+
+Before/after comparisons: ``PYTHONPATH=<checkout of the old tree> python benchmarks/bench_world.py``
+runs this same script against the old code.
 """
 
 from __future__ import annotations
@@ -57,8 +62,33 @@ def bench_level(level: int, seed: int, n: int) -> dict[str, float]:
     p = world.robot_position
     lp = world.leader.position
     heading = 0.7
+    rng = np.random.default_rng(seed + 2)
+    free = []
+    while len(free) < 50:
+        q = rng.uniform([0.0, 0.0], world.arena)
+        if world.clearance(q) > world.robot_radius + 0.05:
+            free.append(q)
+    rnd_segs = []
+    for q in free:
+        c = np.zeros((6, 2))
+        c[0] = q
+        c[1] = rng.uniform(-0.3, 0.3, 2)
+        c[2] = rng.uniform(-0.05, 0.05, 2)
+        rnd_segs.append(PolySegment(0.0, 4.0, c))
+    m = len(free)
+
+    def lidar_rnd() -> None:
+        for q in free:
+            world.lidar(q, heading)
+
+    def sweep_rnd() -> None:
+        for s in rnd_segs:
+            world.sweep(s, 0.0, 2.0)
+
     out = {
         "obstacles": float(len(world.obstacles)),
+        "lidar rnd": _us(lidar_rnd, max(1, n // m)) / m,
+        "sweep rnd": _us(sweep_rnd, max(1, n // m)) / m,
         "lidar np": _us(lambda: world.lidar(p, heading), n),
         "lidar pm": _us(lambda: world.lidar_pymunk(p, heading), max(1, n // 4)),
         "sweep np": _us(lambda: world.sweep(seg, 0.0, 2.0), n),
@@ -79,7 +109,10 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0, help="world seed")
     args = ap.parse_args()
     cols = ["lidar np", "lidar pm", "sweep np", "sweep pm", "batch16", "los", "collide", "leader",
-            "reset", "step sum"]
+            "reset", "step sum", "lidar rnd", "sweep rnd"]
+    import trajext_gym.world as tw
+
+    print(f"trajext_gym.world from {tw.__file__}")
     print("level obst " + " ".join(f"{c:>9}" for c in cols) + "   [us per call]")
     for level in (0, 1, 2):
         r = bench_level(level, args.seed, args.repeat)

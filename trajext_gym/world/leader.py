@@ -208,8 +208,8 @@ class Leader:
 
     def _eval(self, times: FloatArray) -> FloatArray:
         t0s, p0s, vs = self._leg_arrays()
-        i = np.searchsorted(t0s, times, side="right") - 1
-        np.clip(i, 0, t0s.shape[0] - 1, out=i)
+        i = np.searchsorted(t0s, times, side="right") - 1  # <= len - 1 already
+        np.maximum(i, 0, out=i)
         return p0s[i] + vs[i] * (times - t0s[i])[:, None]
 
     def _update_state(self, position: FloatArray | None = None) -> None:

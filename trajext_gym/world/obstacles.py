@@ -14,6 +14,14 @@ through an edge offset outwards by (edge radius + R), front-facing, or through a
 (disc radius + R), corner vertices included as discs of radius R when R > 0. That is exactly what
 Chipmunk's segment queries compute, so a thick-segment query of radius R is one ray cast against
 the inflated primitives.
+
+Speed (the per-step queries cost a few dozen numpy calls on tiny arrays, ~0.5-1 us each, so
+the call count is what matters): an occupancy grid of the obstacles' bounding circles (a summed
+area table in plain Python lists, :meth:`Geometry.clear_box`) answers "nothing near this box" in
+O(1) before any array is built (clear sweeps, short sight lines, point tests, open leader legs);
+the lidar (:meth:`Geometry.cast_fan_t`) culls its edges and discs with one matrix product against
+precomputed rows and rotates a precomputed ray table. Every shortcut only skips work whose
+answer is known, so results are the same as the full computation.
 """
 
 from __future__ import annotations
@@ -89,17 +97,23 @@ class Obstacle:
     @property
     def vertices(self) -> FloatArray:
         """Box corners ``(4, 2)`` counter-clockwise, wall end points ``(2, 2)``, circle centre ``(1, 2)`` [m]."""
-        c = np.asarray(self.center, dtype=np.float64)
+        cx, cy = float(self.center[0]), float(self.center[1])
         if self.kind == "circle":
-            return c.reshape(1, 2)
-        ca, sa = math.cos(self.angle), math.sin(self.angle)
-        u = np.array([ca, sa])
-        v = np.array([-sa, ca])
+            return np.array([[cx, cy]])
+        # plain floats: the same IEEE operations in the same order as the vector expressions
+        # c -+ hw u -+ hh v (bit-identical), without the cost of small numpy arrays
+        ux, uy = math.cos(self.angle), math.sin(self.angle)
+        vx, vy = -uy, ux
         if self.kind == "wall":
             half = 0.5 * self.size[0]
-            return np.stack([c - half * u, c + half * u])
+            return np.array([[cx - half * ux, cy - half * uy], [cx + half * ux, cy + half * uy]])
         hw, hh = 0.5 * self.size[0], 0.5 * self.size[1]
-        return np.stack([c - hw * u - hh * v, c + hw * u - hh * v, c + hw * u + hh * v, c - hw * u + hh * v])
+        return np.array([
+            [cx - hw * ux - hh * vx, cy - hw * uy - hh * vy],
+            [cx + hw * ux - hh * vx, cy + hw * uy - hh * vy],
+            [cx + hw * ux + hh * vx, cy + hw * uy + hh * vy],
+            [cx - hw * ux + hh * vx, cy - hw * uy + hh * vy],
+        ])
 
 
 def generate_layout(config: WorldConfig, rng: np.random.Generator) -> list[Obstacle]:
@@ -134,30 +148,78 @@ def generate_layout(config: WorldConfig, rng: np.random.Generator) -> list[Obsta
     xs = lo + (config.arena_width - 2.0 * lo) * u[:, 4]
     ys = lo + (config.arena_height - 2.0 * lo) * u[:, 5]
     fits = (config.arena_width - lo >= lo) & (config.arena_height - lo >= lo)
-    accepted: list[int] = []
-    ax: list[float] = []
-    ay: list[float] = []
-    ar: list[float] = []
-    hypot = math.hypot
-    for j, x, y, r in zip(range(n), xs.tolist(), ys.tolist(), rb.tolist(), strict=True):
-        if not fits[j]:
-            continue
-        rg = r + gap
-        for cx, cy, cr in zip(ax, ay, ar, strict=True):
-            if hypot(x - cx, y - cy) < rg + cr:
-                break
-        else:
-            accepted.append(j)
-            ax.append(x)
-            ay.append(y)
-            ar.append(r)
-            if len(accepted) >= wanted:
-                break
+    accepted = _accept_greedy(xs, ys, rb, fits, gap, wanted)
     return [
         Obstacle(OBSTACLE_KINDS[int(kind[j])], (float(xs[j]), float(ys[j])), float(angle[j]),
                  (float(size_a[j]), float(size_b[j])))
         for j in accepted
     ]
+
+
+_CHUNK = 128
+_SURE = 1e-9  # relative margin on squared distances: outside it numpy decides, inside math.hypot
+
+
+def _accept_greedy(xs: FloatArray, ys: FloatArray, rb: FloatArray, fits: NDArray[np.bool_], gap: float,
+                   wanted: int) -> list[int]:
+    """Indices accepted by the greedy scan of :func:`generate_layout`, in order.
+
+    The scan accepts candidate j (if it ``fits``) when ``math.hypot(x_j - x_i, y_j - y_i) >=
+    (rb_j + gap) + rb_i`` for every accepted i, until ``wanted`` are accepted. Vectorised by
+    chunks of candidates against the obstacles accepted before the chunk: squared distances
+    settle every pair farther than a relative margin from the threshold; the few pairs within it,
+    and the pairs with obstacles accepted inside the chunk, are decided by ``math.hypot`` exactly
+    as the scan does, so the layout is the same bit for bit.
+    """
+    rg = rb + gap
+    cand = np.flatnonzero(fits)
+    acc: list[int] = []
+    ax = np.empty(wanted)
+    ay = np.empty(wanted)
+    ar = np.empty(wanted)
+    hypot = math.hypot
+    start, size = 0, 8
+    while start < cand.shape[0]:
+        # small chunks first (most obstacles are accepted early, pairs inside a chunk are scalar)
+        ch = cand[start:start + size]
+        start += size
+        size = min(2 * size, _CHUNK)
+        m0 = len(acc)
+        cx, cy, crg = xs[ch], ys[ch], rg[ch]
+        if m0:
+            dx = cx[:, None] - ax[:m0]
+            dy = cy[:, None] - ay[:m0]
+            d2 = dx * dx + dy * dy
+            lim = crg[:, None] + ar[:m0]
+            lim2 = lim * lim
+            sure = d2 < lim2 * (1.0 - _SURE)
+            maybe = (d2 <= lim2 * (1.0 + _SURE)) & ~sure
+            survivors = np.flatnonzero(~sure.any(axis=1)).tolist()
+            unsure = maybe.any(axis=1).tolist()
+        else:
+            survivors = list(range(ch.shape[0]))
+            unsure = [False] * ch.shape[0]
+        for i in survivors:
+            j, x, y, rgj = int(ch[i]), float(cx[i]), float(cy[i]), float(crg[i])
+            clash = False
+            if unsure[i]:
+                for c in np.flatnonzero(maybe[i]).tolist():
+                    if hypot(x - float(ax[c]), y - float(ay[c])) < rgj + float(ar[c]):
+                        clash = True
+                        break
+            if not clash:
+                for c in range(m0, len(acc)):
+                    if hypot(x - float(ax[c]), y - float(ay[c])) < rgj + float(ar[c]):
+                        clash = True
+                        break
+            if clash:
+                continue
+            k = len(acc)
+            acc.append(j)
+            ax[k], ay[k], ar[k] = x, y, float(rb[j])
+            if k + 1 >= wanted:
+                return acc
+    return acc
 
 
 def add_to_space(space: pymunk.Space, obstacles: list[Obstacle], config: WorldConfig) -> list[pymunk.Shape]:
@@ -248,9 +310,12 @@ class Geometry:
     and :meth:`clearance` analytically; the sweep checks it on its samples (convex arena).
     """
 
-    def __init__(self, obstacles: list[Obstacle], width: float, height: float) -> None:
+    def __init__(self, obstacles: list[Obstacle], width: float, height: float,
+                 grid_margin: float = 0.5, grid_cell: float = 0.5) -> None:
         self.width = float(width)
         self.height = float(height)
+        if not (math.isfinite(grid_margin) and grid_margin >= 0.0 and math.isfinite(grid_cell) and grid_cell > 0.0):
+            raise ValueError(f"grid_margin must be finite >= 0 and grid_cell finite > 0, got {grid_margin}, {grid_cell}")
         self.kinds: tuple[str, ...] = tuple(ob.kind for ob in obstacles)
         edges: list[list[float]] = []
         discs: list[list[float]] = []
@@ -315,18 +380,22 @@ class Geometry:
         self._round_r = np.concatenate([self.discs[:, 2], np.zeros(self.verts.shape[0])])
         self._round_id = np.concatenate([self.discs[:, 3], self.verts[:, 2]])
         self._fan_owner = np.concatenate([np.full(4, -1, dtype=np.int64), e[:, 7].astype(np.int64)])
+        self._fan_cache: dict[float, tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]] = {}
+        self._build_grid(obstacles, float(grid_margin), float(grid_cell))
 
     @staticmethod
     def _edge_row(a: FloatArray, b: FloatArray, r: float, idx: int) -> list[float]:
-        e = b - a
-        length = math.hypot(float(e[0]), float(e[1]))
-        n = (float(e[1]) / length, -float(e[0]) / length)
-        mid = 0.5 * (a + b)
-        ax, ay = float(e[1]), -float(e[0])
-        return [float(a[0]), float(a[1]), float(e[0]), float(e[1]), n[0], n[1], r, float(idx),
-                float(mid[0]), float(mid[1]), 0.5 * length + r,
-                ax, ay, float(a[0]) * ax + float(a[1]) * ay, -float(a[1]), float(a[0]),
-                float(e[0]) / length, float(e[1]) / length, length]
+        a0, a1 = float(a[0]), float(a[1])
+        b0, b1 = float(b[0]), float(b[1])
+        e0, e1 = b0 - a0, b1 - a1
+        length = math.hypot(e0, e1)
+        n = (e1 / length, -e0 / length)
+        mid0, mid1 = 0.5 * (a0 + b0), 0.5 * (a1 + b1)
+        ax, ay = e1, -e0
+        return [a0, a1, e0, e1, n[0], n[1], r, float(idx),
+                mid0, mid1, 0.5 * length + r,
+                ax, ay, a0 * ax + a1 * ay, -a1, a0,
+                e0 / length, e1 / length, length]
 
     @property
     def n_obstacles(self) -> int:
@@ -345,6 +414,87 @@ class Geometry:
             "circles": self.circles[:, 3].astype(np.int64),
         }
         self._all = Primitives(self.edges, self.discs, self.verts, self.boxes, self.caps, self.circles)
+        self._bound_r2 = (self.bound_r + 1e-9) ** 2
+        self._empty = {name: np.zeros((0, arr.shape[1])) for name, arr in
+                       (("verts", self.verts), ("boxes", self.boxes), ("caps", self.caps), ("circles", self.circles))}
+
+    def _build_grid(self, obstacles: list[Obstacle], margin: float, cell: float) -> None:
+        """Occupancy grid of the obstacles' bounding circles grown by ``margin`` [m], as a summed
+        area table (nested lists), for :meth:`clear_box`.
+
+        Cell ``(i, j)`` covers ``[i cell, (i+1) cell) x [j cell, (j+1) cell)``, the border cells
+        extended to infinity (a query beyond the arena lands in them, its coordinates clamped);
+        it counts the grown circles that meet it (exact circle-rectangle test, each rectangle
+        padded by 1e-9 m against rounding in the query's cell index).
+        """
+        self._grid_margin = margin
+        self._grid_inv = 1.0 / cell
+        nx = max(1, math.ceil(self.width / cell))
+        ny = max(1, math.ceil(self.height / cell))
+        self._grid_n = (nx, ny)
+        self._grid_last = (nx - 1, ny - 1)
+        table = np.zeros((nx + 1, ny + 1), dtype=np.int64)
+        if obstacles:
+            pad = 1e-9 * (1.0 + max(self.width, self.height))
+            c = self.bound_c
+            reach = self.bound_r + margin + pad
+            edges = []
+            for n in (nx, ny):
+                lo = np.arange(n, dtype=np.float64) * cell - pad
+                hi = lo + cell + 2.0 * pad
+                lo[0], hi[-1] = -np.inf, np.inf
+                edges.append((lo, hi))
+            (xlo, xhi), (ylo, yhi) = edges
+            gx = np.maximum(np.maximum(xlo[None, :] - c[:, 0:1], c[:, 0:1] - xhi[None, :]), 0.0)  # (n_obs, nx)
+            gy = np.maximum(np.maximum(ylo[None, :] - c[:, 1:2], c[:, 1:2] - yhi[None, :]), 0.0)  # (n_obs, ny)
+            meets = gx[:, :, None] ** 2 + gy[:, None, :] ** 2 <= (reach * reach)[:, None, None]
+            counts = meets.sum(axis=0)
+            table[1:, 1:] = counts.cumsum(axis=0).cumsum(axis=1)
+        self._grid_sat: list[list[int]] = table.tolist()
+
+    def clear_box(self, x0: float, y0: float, x1: float, y1: float, margin: float) -> bool:
+        """True when provably no obstacle's bounding circle comes within ``margin`` [m] of the box
+        ``[x0, x1] x [y0, y1]`` (then :meth:`near` returns None); False means "maybe".
+
+        Pure Python, O(1): four look-ups in the summed-area table of the occupancy grid. Always
+        False when ``margin`` exceeds the grid's margin or a bound is not finite.
+        """
+        if margin > self._grid_margin or not math.isfinite(x0 + y0 + x1 + y1):
+            return False
+        # cell indices clamped to the grid (coordinates beyond the arena land in the border cells)
+        inv = self._grid_inv
+        nxm, nym = self._grid_last
+        i0 = min(int(x0 * inv), nxm) if x0 > 0.0 else 0
+        i1 = min(int(x1 * inv), nxm) + 1 if x1 > 0.0 else 1
+        j0 = min(int(y0 * inv), nym) if y0 > 0.0 else 0
+        j1 = min(int(y1 * inv), nym) + 1 if y1 > 0.0 else 1
+        t = self._grid_sat
+        r0, r1 = t[i0], t[i1]
+        return r1[j1] - r0[j1] - r1[j0] + r0[j0] == 0
+
+    def segment_near(self, ax: float, ay: float, bx: float, by: float) -> NDArray[np.bool_] | None:
+        """Obstacles whose bounding circle (padded by 1e-9 m against rounding) meets the segment
+        ``(ax, ay) -> (bx, by)`` [m]; None when there are none (then it touches no obstacle)."""
+        if not self.kinds:
+            return None
+        dx, dy = bx - ax, by - ay
+        l2 = dx * dx + dy * dy
+        w = self.bound_c - np.array([ax, ay])
+        if l2 > 0.0:
+            t = np.minimum(np.maximum((w @ np.array([dx, dy])) * (1.0 / l2), 0.0), 1.0)
+            ex = w[:, 0] - t * dx
+            ey = w[:, 1] - t * dy
+        else:
+            ex, ey = w[:, 0], w[:, 1]
+        near = ex * ex + ey * ey <= self._bound_r2
+        return near if np.count_nonzero(near) else None
+
+    def edges_and_discs(self, near: NDArray[np.bool_]) -> Primitives:
+        """The edges and discs of the ``near`` obstacles (all :meth:`cast` uses when not inflated)."""
+        o = self._owners
+        e = self._empty
+        return Primitives(self.edges[near[o["edges"]]], self.discs[near[o["discs"]]], e["verts"], e["boxes"],
+                          e["caps"], e["circles"])
 
     def select(self, lo: FloatArray, hi: FloatArray, margin: float) -> Primitives | None:
         """Primitives of the obstacles whose bounding circle comes within ``margin`` [m] of the
@@ -503,51 +653,110 @@ class Geometry:
         best[closer] = tj[closer]
         idx[closer] = ids[j[closer]].astype(np.int64)
 
+    def _fan_tables(self, length: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]:
+        """Culling and casting tables of :meth:`cast_fan_t` for rays of ``length`` [m] (cached).
+
+        ``lin (2M + P, 4)``: rows dotted with ``(ox, oy, 1, |o|^2)`` give, for the M fan edges,
+        ``length * tn`` with ``tn = C - A.o`` (the origin faces the edge when < 0), then one
+        culling value per edge that is <= 0 when the edge may lie within ``length``: for the
+        arena faces ``-tn - length |e|`` (their line is within reach), for obstacle edges
+        ``|o - b|^2 - (b_r + length)^2`` (their bounding circle is within reach), then for the P
+        discs ``|o - c|^2 - (r + length)^2``. ``etab (M, 2, 3)``: per edge ``[A, -1e-300; R0, 0]``
+        (the tiny constant keeps ``cross(d, e)`` negative where it is 0, so the division needs no
+        guard); ``dtab (P, 2, 2)``: per disc ``[c; rot90(c)]``; ``rl2 (P, 1)``: ``(r * length)^2``.
+        """
+        cached = self._fan_cache.get(length)
+        if cached is not None:
+            return cached
+        fan = self._fan
+        a, r0, c = fan[:, 0:2], fan[:, 2:4], fan[:, 4]
+        bc, br = fan[:, 5:7], fan[:, 7]
+        elen = np.hypot(a[:, 0], a[:, 1])
+        m = fan.shape[0]
+        zero, one = np.zeros(m), np.ones(m)
+        tn_rows = length * np.stack([-a[:, 0], -a[:, 1], c, zero], axis=1)
+        line_rows = np.stack([a[:, 0], a[:, 1], -c - length * elen, zero], axis=1)
+        circ_rows = np.stack([-2.0 * bc[:, 0], -2.0 * bc[:, 1], (bc * bc).sum(axis=1) - (br + length) ** 2, one], axis=1)
+        cull_rows = np.concatenate([line_rows[:4], circ_rows[4:]])  # rows 0-3: the arena's faces
+        dc, dr = self._disc_c, self._disc_r
+        disc_rows = np.stack([-2.0 * dc[:, 0], -2.0 * dc[:, 1], (dc * dc).sum(axis=1) - (dr + length) ** 2,
+                              np.ones(dc.shape[0])], axis=1)
+        lin = np.ascontiguousarray(np.concatenate([tn_rows, cull_rows, disc_rows]))
+        etab = np.zeros((m, 2, 3))
+        etab[:, 0, 0:2] = a
+        etab[:, 0, 2] = -1e-300
+        etab[:, 1, 0:2] = r0
+        dtab = np.ascontiguousarray(np.stack([dc, np.stack([-dc[:, 1], dc[:, 0]], axis=1)], axis=1))
+        rl2 = ((dr * length) ** 2)[:, None]
+        out = (lin, etab, dtab, rl2, m)
+        self._fan_cache[length] = out
+        return out
+
     def cast_fan(self, origin: FloatArray, deltas: FloatArray) -> FloatArray:
         """Fast cast of K rays of equal length from one ``origin`` (2,) inside the arena and
         outside every obstacle (the lidar), against the arena's inner faces and all obstacles.
 
-        Returns alpha ``(K,)`` of the first entry; values above 1 (or inf) mean no entry within
-        the ray. Same geometry as :meth:`cast` with ``inflate = 0``; single-origin shortcuts: an
-        edge can only be entered when the origin is on its outer side (``tn < 0``), then
-        ``alpha > 0``; a disc (origin outside) is entered at the smaller, positive root. No
-        culling: with a few dozen obstacles, whole-array operations beat selecting rows.
+        ``deltas`` is ``(K, 2)``. Returns alpha ``(K,)`` of the first entry; values above 1 (or
+        inf) mean no entry within the ray. Same geometry as :meth:`cast` with ``inflate = 0``.
+        See :meth:`cast_fan_t` (the same in metres, for ``(3, K)`` rays of known length).
         """
-        ox, oy = float(origin[0]), float(origin[1])
-        dt = deltas.T  # (2, K)
-        fan = self._fan
-        tn = fan[:, 4] - fan[:, 0:2] @ origin
-        rel = fan[:, 5:7] - origin
-        reach = fan[:, 7] + math.sqrt(float(deltas[0] @ deltas[0]))
-        # keep edges the origin faces (tn < 0) and that lie within the rays' length
-        keep = (tn < 0.0) & ((rel * rel) @ self._ones2 <= reach * reach)
-        fan = fan[keep]
+        d = np.asarray(deltas, dtype=np.float64)
+        dirs = np.ones((3, d.shape[0]))
+        dirs[0:2] = d.T
+        length = math.hypot(float(d[0, 0]), float(d[0, 1]))
+        return self.cast_fan_t(float(origin[0]), float(origin[1]), dirs, length) / length
+
+    def cast_fan_t(self, ox: float, oy: float, dirs: FloatArray, length: float) -> FloatArray:
+        """Distance [m] along each ray from ``(ox, oy)`` to its first entry (values above
+        ``length``, or inf, mean no entry within the ray); the lidar's ranges before clipping.
+
+        ``dirs (3, K)``: the ray vectors ``d`` [m] in rows 0-1, each of ``length`` [m] (the
+        caller guarantees it; culling relies on it), and ones in row 2. Same geometry as
+        :meth:`cast_fan`. Culling first, in one product with ``(ox, oy, 1, |o|^2)`` (see
+        :meth:`_fan_tables`): an edge counts only when the origin is on its outer side
+        (``tn < 0``, then the entry is ahead) and it may lie within reach; a disc only when
+        within reach (a culled primitive could only give an entry beyond ``length``). Then
+        edges: ray k enters edge m at ``alpha = tn / cross(d, e)`` when
+        ``cross(d, e) <= sn <= 0`` (``sn`` the position along the edge); discs (origin outside):
+        the smaller root of ``|rel + alpha d| = r``, real when ``|cross(rel, d)| <= r |d|``, ahead
+        when moving towards the centre.
+        """
+        lin, etab, dtab, rl2, m = self._fan_tables(length)
+        v = lin @ np.array([ox, oy, 1.0, ox * ox + oy * oy])
+        tn = v[:m]  # length * tn
+        keep = (tn < 0.0) & (v[m:2 * m] <= 0.0)
         tn = tn[keep]
         if tn.shape[0]:
-            den = fan[:, 0:2] @ dt  # (M, K) = cross(d, e)
-            sn = fan[:, 2:4] @ dt - (ox * dt[1] - oy * dt[0])
+            # rows [A, -1e-300; R0 - rot90(o), 0]: den = cross(d, e) (< 0), sn = dot(R0 - rot90(o), d)
+            x = (etab[keep] - np.array([[0.0, 0.0, 0.0], [-oy, ox, 0.0]])).reshape(-1, 3) @ dirs
+            den = x[0::2]
+            sn = x[1::2]
             ok = (sn <= 0.0) & (sn >= den)
-            out = np.where(ok, tn[:, None] / np.minimum(den, -1e-300), np.inf).min(axis=0)
+            out = np.minimum.reduce(np.where(ok, tn[:, None] / den, np.inf), axis=0)
         else:
-            out = np.full(deltas.shape[0], np.inf)
-        if self._disc_c.shape[0]:
-            a = origin - self._disc_c
-            d2 = (a * a) @ self._ones2
-            qa = float(deltas[0] @ deltas[0])
-            inr = d2 <= (self._disc_r + math.sqrt(qa)) ** 2
-            if inr.any():
-                a = a[inr]
-                cc = d2[inr] - self._disc_r2[inr]
-                qb = a @ dt  # (P, K)
-                det = qb * qb - qa * cc[:, None]
-                ok = (det >= 0.0) & (qb < 0.0)
-                t = np.where(ok, -qb - np.sqrt(np.maximum(det, 0.0)), np.inf)
-                out = np.minimum(out, t.min(axis=0) * (1.0 / qa))
+            out = np.full(dirs.shape[1], np.inf)
+        keep_d = v[2 * m:] <= 0.0
+        if np.count_nonzero(keep_d):
+            # rows [c - o; rot90(c - o)]: nqb = -dot(rel, d) (> 0 moving towards), cr = cross
+            x = (dtab[keep_d] - np.array([[ox, oy], [-oy, ox]])).reshape(-1, 2) @ dirs[0:2]
+            nqb = x[0::2]
+            cr = x[1::2]
+            det = rl2[keep_d] - cr * cr
+            ok = (det >= 0.0) & (nqb > 0.0)
+            t = np.where(ok, nqb - np.sqrt(np.abs(det)), np.inf)
+            out = np.minimum(out, np.minimum.reduce(t, axis=0) * (1.0 / length))
         return out
 
     def near(self, lo: FloatArray, hi: FloatArray, margin: float) -> NDArray[np.bool_] | None:
-        """Obstacles whose bounding circle comes within ``margin`` of ``[lo, hi]``; None if none."""
+        """Obstacles whose bounding circle comes within ``margin`` of ``[lo, hi]``; None if none.
+
+        The occupancy grid (:meth:`clear_box`) answers None first when it can.
+        """
         if not self.kinds:
+            return None
+        x0, y0 = lo.tolist()
+        x1, y1 = hi.tolist()
+        if self.clear_box(x0, y0, x1, y1, margin):
             return None
         c = self.bound_c
         gap = np.maximum(np.maximum(lo - c, c - hi), 0.0)

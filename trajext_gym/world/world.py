@@ -95,6 +95,8 @@ class World:
         self._ray_angles = 2.0 * math.pi * np.arange(n, dtype=np.float64) / n
         self._ray_units = np.stack([np.cos(self._ray_angles), np.sin(self._ray_angles)], axis=1)
         self._ray_deltas = cfg.lidar_range * self._ray_units
+        self._ray_dirs = np.ascontiguousarray(self._ray_deltas.T)  # (2, n): rotated per call
+        self._dirs_buf = np.ones((3, n))  # rows 0-1: the rotated rays, row 2: ones (cast_fan_t)
         self._space: pymunk.Space | None = None
         self._geometry: Geometry | None = None
         self._obstacles: list[Obstacle] = []
@@ -137,7 +139,11 @@ class World:
                 c = np.asarray(ob.center, dtype=np.float64)
                 if not (np.all(np.isfinite(c)) and min(ob.size) > 0 and math.isfinite(ob.angle)):
                     raise ValueError(f"obstacles[{i}] has a non-finite centre/angle or a size <= 0: {ob!r}")
-        geometry = Geometry(obstacles, cfg.arena_width, cfg.arena_height)
+        # the grid margin covers the sweep's inflated robot radius and the leader's margin, so
+        # clear sweeps skip the arrays and open leader legs skip pymunk
+        geometry = Geometry(obstacles, cfg.arena_width, cfg.arena_height,
+                            grid_margin=max(cfg.robot_radius + cfg.sweep_tolerance,
+                                            cfg.leader_radius + cfg.leader_margin + 1e-6))
         need_robot = cfg.robot_radius + cfg.robot_start_clearance
         need_leader = cfg.leader_radius + cfg.leader_margin + 1e-6
         if start is not None:
@@ -209,10 +215,26 @@ class World:
         )
 
     def _leader_clear(self, a: FloatArray, b: FloatArray) -> bool:
+        """True if the leader's disc grown by its margin moves from ``a`` to ``b`` [m] touching
+        nothing (pymunk thick-segment query; the occupancy grid answers the open cases).
+
+        The shortcut only ever answers True where pymunk would: the leg's bounding box stays
+        ``r + 1e-6`` inside the arena walls and no obstacle's bounding circle comes within
+        ``r + 1e-6`` of it, so the leader's paths are unchanged bit for bit.
+        """
         space = self._space
-        assert space is not None
+        geom = self._geometry
+        assert space is not None and geom is not None
         r = self.config.leader_radius + self.config.leader_margin
-        return thick_segment_query(space, (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), r, _SCENE_FILTER) is None
+        ax, ay = float(a[0]), float(a[1])
+        bx, by = float(b[0]), float(b[1])
+        x0, x1 = (ax, bx) if ax <= bx else (bx, ax)
+        y0, y1 = (ay, by) if ay <= by else (by, ay)
+        m = r + 1e-6
+        if (x0 >= m and y0 >= m and x1 <= geom.width - m and y1 <= geom.height - m
+                and geom.clear_box(x0, y0, x1, y1, m)):
+            return True
+        return thick_segment_query(space, (ax, ay), (bx, by), r, _SCENE_FILTER) is None
 
     # -- accessors --------------------------------------------------------------------------------
     def _require(self) -> Geometry:
@@ -307,7 +329,10 @@ class World:
             raise ValueError(f"leader_positions shape {lp.shape} must match robot_positions {r.shape}")
         d = r - lp
         reach = self.config.robot_radius + self.config.leader_radius
-        return bool(np.any(np.einsum("ij,ij->i", d, d) <= reach * reach))
+        if d.shape[0] == 0:
+            return False
+        dd = d * d
+        return bool(np.minimum.reduce(dd[:, 0] + dd[:, 1]) <= reach * reach)
 
     # -- point queries ------------------------------------------------------------------------------
     def clearance(self, position: ArrayLike) -> float:
@@ -348,9 +373,17 @@ class World:
     # -- line of sight ------------------------------------------------------------------------------
     @staticmethod
     def _los(geometry: Geometry, a: FloatArray, b: FloatArray) -> bool:
-        if geometry.near(np.minimum(a, b), np.maximum(a, b), 0.0) is None:
+        if not geometry.kinds:
             return True
-        alpha, _ = geometry.cast(a[None, :], (b - a)[None, :], 0.0)
+        ax, ay = a.tolist()
+        bx, by = b.tolist()
+        if geometry.clear_box(min(ax, bx), min(ay, by), max(ax, bx), max(ay, by), 0.0):
+            return True
+        near = geometry.segment_near(ax, ay, bx, by)
+        if near is None:
+            return True  # no bounding circle meets the segment: nothing to enter, no start inside
+        # only obstacles meeting the segment can be entered along it
+        alpha, _ = geometry.cast(a[None, :], (b - a)[None, :], 0.0, geometry.edges_and_discs(near))
         if alpha[0] <= 1.0:
             return False
         # a point starting inside an obstacle is blocked too (as pymunk's query reports alpha = 0)
@@ -389,8 +422,10 @@ class World:
             raise ValueError(f"heading must be finite, got {heading}")
         geom = self._require()
         rng_max = self.config.lidar_range
-        alpha = geom.cast_fan(p, self._lidar_deltas(heading))
-        return rng_max * np.minimum(alpha, 1.0)
+        c, s = math.cos(heading), math.sin(heading)
+        dirs = self._dirs_buf
+        np.matmul(np.array([[c, -s], [s, c]]), self._ray_dirs, out=dirs[0:2])
+        return np.minimum(geom.cast_fan_t(float(p[0]), float(p[1]), dirs, rng_max), rng_max)
 
     def lidar_pymunk(self, position: ArrayLike, heading: float) -> FloatArray:
         """:meth:`lidar` answered by one pymunk ``segment_query_first`` per ray (reference)."""
@@ -427,7 +462,11 @@ class World:
             weights = i * (i - 1.0) * tmax ** np.maximum(i - 2.0, 0.0)
             self._acc_weights[key] = weights
         bound = np.abs(coeffs).transpose(0, 2, 1) @ weights  # (K, 2) per-axis bounds of |f''|
-        acc = math.sqrt(float(((bound * bound) @ self._ones2).max()))
+        if bound.shape[0] == 1:  # one segment: bx^2 + by^2 in floats (the same sum, bit for bit)
+            bx, by = bound[0].tolist()
+            acc = math.sqrt(bx * bx + by * by)
+        else:
+            acc = math.sqrt(float(((bound * bound) @ self._ones2).max()))
         if acc > 0.0:
             n = math.ceil(length * math.sqrt(acc / (8.0 * cfg.sweep_tolerance)) - 1e-12)
             n = min(max(n, cfg.sweep_min_chords), cfg.sweep_max_chords)
@@ -448,20 +487,26 @@ class World:
         pts = np.matmul(vander, coeffs)  # (K, N+1, 2)
         return taus, pts, inflated
 
-    def _sweep_local(self, coeffs: FloatArray, tau_a: float, tau_b: float, radius: float) -> tuple[FloatArray, FloatArray, NDArray[np.int64]]:
-        """Per candidate: first clear-until local time (inf = clear), point there, obstacle index."""
+    def _sweep_local(self, coeffs: FloatArray, tau_a: float, tau_b: float,
+                     radius: float) -> tuple[FloatArray, FloatArray, NDArray[np.int64]] | None:
+        """Per candidate: first clear-until local time (inf = clear), point there, obstacle index;
+        None when every candidate is clear."""
         geom = self._require()
         taus, pts, rr = self._chords(coeffs, tau_a, tau_b, radius)
         k, m1, _ = pts.shape
         n = m1 - 1
         flat = pts.reshape(-1, 2)
-        lo = flat.min(axis=0)
-        hi = flat.max(axis=0)
+        lo = np.minimum.reduce(flat, axis=0)
+        hi = np.maximum.reduce(flat, axis=0)
+        x0, y0 = lo.tolist()
+        x1, y1 = hi.tolist()
         w, h = geom.width, geom.height
-        arena_clear = lo[0] >= rr and lo[1] >= rr and hi[0] <= w - rr and hi[1] <= h - rr
+        arena_clear = x0 >= rr and y0 >= rr and x1 <= w - rr and y1 <= h - rr
+        if arena_clear and geom.clear_box(x0, y0, x1, y1, rr):
+            return None  # the common case: a few array operations, then pure Python
         near = geom.near(lo, hi, rr)
         if arena_clear and near is None:
-            return np.full(k, np.inf), pts[:, 0, :], np.full(k, -2, dtype=np.int64)
+            return None
         chord_hit = np.full(k, n + 1, dtype=np.int64)  # index of the first chord (sample) in contact
         what = np.full(k, -2, dtype=np.int64)
         if not arena_clear:
@@ -509,8 +554,11 @@ class World:
         """
         a, b = self._interval(segment, t_start, t_end)
         r = self._radius(radius)
-        t_clear, points, what = self._sweep_local(segment.coeffs[None, :, :], a - segment.t0, b - segment.t0, r)
-        if not np.isfinite(t_clear[0]):
+        res = self._sweep_local(segment.coeffs[None, :, :], a - segment.t0, b - segment.t0, r)
+        if res is None:
+            return None
+        t_clear, points, what = res
+        if not math.isfinite(t_clear[0]):
             return None
         return self._hit(segment.t0 + float(t_clear[0]), points[0], int(what[0]))
 
@@ -573,8 +621,10 @@ class World:
             raise ValueError(f"t0 must be finite and duration finite and > 0, got t0={t0}, duration={duration}")
         if c.shape[0] == 0:
             return np.zeros(0)
-        t_clear, _, _ = self._sweep_local(c, 0.0, duration, self._radius(radius))
-        return t0 + t_clear
+        res = self._sweep_local(c, 0.0, duration, self._radius(radius))
+        if res is None:
+            return np.full(c.shape[0], np.inf)
+        return t0 + res[0]
 
     def validator(self, segment: PolySegment) -> tuple[str, ...]:
         """``TrajectoryExtender`` validator: ``("collision",)`` if the robot would hit something
