@@ -267,7 +267,9 @@ def test_batched_equals_single(kwargs: dict[str, float]) -> None:
         assert single.ok == from_batch.ok
         assert single.violations == from_batch.violations
         for field in ("max_speed", "max_curvature", "max_turn_rate", "max_acceleration"):
-            assert getattr(single, field) == pytest.approx(getattr(from_batch, field), rel=1e-12, abs=1e-15)
+            assert getattr(single, field) == pytest.approx(
+                getattr(from_batch, field), rel=1e-12, abs=1e-15
+            )
 
 
 def test_batch_results_never_nan() -> None:
@@ -282,9 +284,7 @@ _scales = np.array([1.0, 0.3, 0.1, 0.03, 0.01, 0.003])
 
 
 @given(
-    st.lists(
-        st.floats(-1.0, 1.0, allow_nan=False, allow_infinity=False), min_size=12, max_size=12
-    ),
+    st.lists(st.floats(-1.0, 1.0, allow_nan=False, allow_infinity=False), min_size=12, max_size=12),
     st.floats(0.5, 6.0),
 )
 def test_max_speed_matches_brute_force(raw: list[float], duration: float) -> None:
@@ -298,3 +298,89 @@ def test_max_speed_matches_brute_force(raw: list[float], duration: float) -> Non
     assert res.max_speed <= brute + 1e-9
     assert res.max_speed >= brute - res.speed_error_bound - 1e-12
     assert res.speed_error_bound >= 0.0
+
+
+# -- the scalar fast path of check() against the batched check_batch() -------------------------
+_LIMIT_SETS = [
+    {},
+    {"omega_max": 1.0, "a_max": 0.5},
+    {"c_max": None},
+    {"v_curv": 0.0, "samples": 16},
+]
+_FIELDS = ("max_speed", "max_curvature", "max_turn_rate", "max_acceleration")
+
+
+def _assert_single_matches_batch(r: Restrictions, coeffs: np.ndarray, duration: float) -> None:
+    """check() (scalar path) and check_batch() agree: same verdicts, maxima to the tolerances
+    of the module docstring (1e-12 relative for speed and acceleration, 1e-9 for the turn rate
+    and curvature, whose grid values are ill-conditioned next to a stop), all finite."""
+    batch = r.check_batch(coeffs, duration)
+    for i in range(coeffs.shape[0]):
+        single = r.check(PolySegment(0.0, duration, coeffs[i]))
+        from_batch = batch.result(i)
+        assert single.ok == from_batch.ok
+        assert single.violations == from_batch.violations
+        assert set(single.margins) == set(from_batch.margins)
+        for name in ("max_speed", "max_acceleration"):
+            assert getattr(single, name) == pytest.approx(
+                getattr(from_batch, name), rel=1e-12, abs=1e-15
+            )
+        assert single.max_turn_rate == pytest.approx(from_batch.max_turn_rate, rel=1e-9, abs=1e-15)
+        # with v_curv = 0 (the literal Eq. 25) the curvature peaks where |v| = 1e-5 m/s at a stop,
+        # where it grows like 1/|v|: a value of ill-conditioned location (see the docstring)
+        rel = 1e-4 if r.v_curv == 0.0 else 1e-9
+        assert single.max_curvature == pytest.approx(from_batch.max_curvature, rel=rel, abs=1e-15)
+        assert single.speed_error_bound == pytest.approx(
+            from_batch.speed_error_bound, rel=1e-9, abs=1e-15
+        )
+        for name in _FIELDS:
+            assert math.isfinite(getattr(single, name))
+
+
+@given(
+    st.lists(st.floats(-1.0, 1.0, allow_nan=False, allow_infinity=False), min_size=36, max_size=36),
+    st.floats(0.5, 6.0),
+    st.sampled_from(range(len(_LIMIT_SETS))),
+)
+def test_scalar_path_matches_batched_on_random_polynomials(
+    raw: list[float], duration: float, which: int
+) -> None:
+    c = np.array(raw).reshape(3, 6, 2) * _scales[None, :, None]
+    c[2, 1] = 0.0  # one candidate starting from rest (a standstill at tau = 0)
+    _assert_single_matches_batch(Restrictions(**_LIMIT_SETS[which]), c, duration)
+
+
+@pytest.mark.parametrize("kwargs", _LIMIT_SETS)
+def test_scalar_path_matches_batched_on_solver_candidates(kwargs: dict[str, object]) -> None:
+    # candidates end at rest: the curvature edge and the turn-rate standstill limit are exercised
+    _assert_single_matches_batch(Restrictions(**kwargs), _candidates(24, seed=3), 4.0)  # type: ignore[arg-type]
+
+
+def _interior_max(vm: float, g: float = 0.01, tc: float = 1.2345) -> np.ndarray:
+    """x = vm tau - g/3 (tau - tc)^3: speed max ``vm`` at the off-grid interior ``tau = tc``."""
+    c = np.zeros((6, 2))
+    c[:4, 0] = [g / 3 * tc**3, vm - g * tc**2, g * tc, -g / 3]
+    return c
+
+
+@pytest.mark.parametrize("delta", [1e-7, 1e-9, -1e-9, -1e-7])
+def test_near_limit_speed_is_settled_exactly_on_both_paths(delta: float) -> None:
+    vm = 0.4 + delta
+    # the candidates: near the limit (within the bound: exact settling), and far below it
+    coeffs = np.stack([_interior_max(vm), _interior_max(0.3)])
+    r = Restrictions()
+    batch = r.check_batch(coeffs, 4.0)
+    single = r.check(PolySegment(0.0, 4.0, coeffs[0]))
+    for res in (single, batch.result(0)):
+        assert res.ok is (delta < 0)
+        assert res.max_speed == pytest.approx(vm, abs=1e-12)
+        if delta < 0:  # refined value <= v_max < value + bound: settled with the roots of s'
+            assert res.speed_error_bound == 0.0
+        else:  # an attained value above v_max decides the verdict; the bound is kept
+            assert res.max_speed > r.v_max
+            assert res.speed_error_bound > 0.0
+    # the far candidate keeps a (positive) certified bound that covers its true maximum
+    far = batch.result(1)
+    assert far.ok
+    assert far.speed_error_bound > 0.0
+    assert far.max_speed <= 0.3 + 1e-12 <= far.max_speed + far.speed_error_bound + 1e-12
