@@ -55,6 +55,11 @@ class WorldConfig:
             at reset and keeps it.
         leader_substep: time grid of the leader positions returned by ``step_leader`` [s].
         leader_history: number of recent leader positions kept in ``leader.history``.
+        leader_yield_margin: when given the robot's path, the leader does not step closer to the
+            robot than ``robot_radius + leader_radius + leader_yield_margin`` (centre to
+            centre) [m]; it waits instead.
+        leader_yield_patience: after waiting this long in a row for the robot, the leader replans
+            a leg away from it [s].
         lidar_rays: number of lidar rays (ray i at heading + 2 pi i / n).
         lidar_range: lidar maximum range [m]; ranges are clipped to it.
         sweep_tolerance: the collision sweep inflates the robot radius by at most this much to
@@ -92,6 +97,8 @@ class WorldConfig:
     leader_mix: str = "per_leg"
     leader_substep: float = 0.1
     leader_history: int = 50
+    leader_yield_margin: float = 0.3
+    leader_yield_patience: float = 4.0
     lidar_rays: int = 32
     lidar_range: float = 5.0
     sweep_tolerance: float = 0.005
@@ -168,7 +175,7 @@ class WorldConfig:
                      "leader_speed_max", "leader_turn_max", "leader_substep", "lidar_range",
                      "sweep_tolerance"):
             positive(name)
-        for name in ("robot_start_clearance", "leader_margin"):
+        for name in ("robot_start_clearance", "leader_margin", "leader_yield_margin", "leader_yield_patience"):
             nonneg(name)
         if self.level not in (0, 1, 2) or isinstance(self.level, bool):
             raise ValueError(f"WorldConfig.level must be 0, 1 or 2, got {self.level!r}")

@@ -18,12 +18,24 @@ With ``leader_mix="per_leg"`` every pattern draws its model from ``leader_model_
 tight corners) the leader walks back along its previous moving leg, which is clear by
 construction.
 
+Yielding to the robot: :meth:`Leader.advance` may be given the robot's positions at the
+substep times of the advance. The planned positions are tested against them in one vectorised
+distance test; only when one comes within ``yield_reach = robot_radius + leader_radius +
+leader_yield_margin`` are the substeps from there on walked one by one. A substep move that ends
+within ``yield_reach`` of the robot *and* brings the leader closer to it is not made: the leader
+holds its position for that substep (a ``"yield"`` leg of zero velocity is inserted and the rest of
+the plan is delayed by the substep). After ``leader_yield_patience`` seconds of waiting in a row it
+replans: the plan is cut at the current position and a new clear walking leg heading away from the
+robot is drawn from the stored generator. Moves away from or past the robot are always made.
+Without robot positions nothing of this runs (bit for bit the plan-only walk).
+
 Randomness: the generator given to :meth:`Leader.reset` is stored and used for every later leg;
 :meth:`Leader.advance` accepts another generator, which then replaces the stored one.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 from collections.abc import Callable
@@ -38,10 +50,13 @@ __all__ = ["Leader"]
 FloatArray = NDArray[np.float64]
 
 #: legs kinds
-WALK, PAUSE, REVERSE = "walk", "pause", "reverse"
+WALK, PAUSE, REVERSE, YIELD = "walk", "pause", "reverse", "yield"
+_STANDING = (PAUSE, YIELD)
 _REVERSE_JITTER = 0.3  # [rad]
 _WALK_TRIES = 16
 _REVERSE_TRIES = 8
+_AWAY_TRIES = 16
+_EPS_T = 1e-9  # [s] time tolerance when matching leg boundaries
 
 
 class Leader:
@@ -54,8 +69,8 @@ class Leader:
 
     State (after :meth:`reset`): :attr:`time` [s], :attr:`position` [m], :attr:`velocity`
     [m/s], :attr:`heading` [rad] (of the last moving leg while standing), :attr:`is_standing`,
-    :attr:`model` (motion model of the current pattern), :attr:`history` (recent positions at the
-    substep times, oldest first).
+    :attr:`is_yielding`, :attr:`model` (motion model of the current pattern), :attr:`history`
+    (recent positions at the substep times, oldest first).
     """
 
     def __init__(self, config: WorldConfig, clear_path: Callable[[FloatArray, FloatArray], bool]) -> None:
@@ -82,6 +97,10 @@ class Leader:
         self.velocity = np.zeros(2)
         self.model = LEADER_MODELS[0]
         self._cur = 0
+        #: the leader keeps this centre distance [m] from the robot when it yields
+        self.yield_reach = float(config.robot_radius + config.leader_radius + config.leader_yield_margin)
+        self._waited = 0.0  # [s] waited in a row for the robot
+        self._yielding = False  # the last substep of the last advance was a wait
 
     # -- setup -----------------------------------------------------------------------------
     def reset(self, position: FloatArray, heading: float, rng: np.random.Generator, time: float = 0.0) -> None:
@@ -98,6 +117,8 @@ class Leader:
         self._end_pos = (float(position[0]), float(position[1]))
         self._end_t = self.time
         self._last_move: tuple[tuple[float, float], tuple[float, float]] | None = None
+        self._waited = 0.0
+        self._yielding = False
         self._ensure_planned(self.time + 1e-9)
         self._history.clear()
         self._history.append(np.array(position, dtype=np.float64).reshape(1, 2))
@@ -111,8 +132,18 @@ class Leader:
 
     @property
     def is_standing(self) -> bool:
-        """True while the leader pauses (zero velocity)."""
-        return self._legs_kind[self._cur] == PAUSE
+        """True while the leader pauses (zero velocity), including while it waits for the robot."""
+        return self._yielding or self._legs_kind[self._cur] in _STANDING
+
+    @property
+    def is_yielding(self) -> bool:
+        """True if the leader waited for the robot during the last substep of the last advance."""
+        return self._yielding
+
+    @property
+    def waited(self) -> float:
+        """Time [s] the leader has waited for the robot in a row (0 once it moves again)."""
+        return self._waited
 
     @property
     def history(self) -> FloatArray:
@@ -129,13 +160,17 @@ class Leader:
         ]
 
     # -- motion -----------------------------------------------------------------------------
-    def advance(self, duration: float, rng: np.random.Generator | None = None) -> tuple[FloatArray, FloatArray]:
-        """Walk for ``duration`` seconds (a positive multiple of ``leader_substep``).
+    def substep_times(self, duration: float) -> FloatArray:
+        """The times ``(n,)`` [s] that :meth:`advance` of ``duration`` s would return now.
 
-        Returns ``(times (n,), positions (n, 2))`` at the substep times
-        ``time + substep * (1..n)`` of the advance (the last one is the new :attr:`time`).
-        :meth:`position_at` answers any time of the last advance.
+        ``time + substep * (1..n)``, the last exactly ``time + n * substep``; for computing the
+        robot's positions to pass as ``robot_path`` before advancing. Same checks as
+        :meth:`advance` (``ValueError`` on a bad duration).
         """
+        n = self._substeps(duration)
+        return self._times(n)
+
+    def _substeps(self, duration: float) -> int:
         duration = float(duration)
         sub = self.config.leader_substep
         if not (math.isfinite(duration) and duration > 0.0):
@@ -143,38 +178,227 @@ class Leader:
         n = round(duration / sub)
         if n < 1 or abs(n * sub - duration) > 1e-9 * max(1.0, duration):
             raise ValueError(f"step_leader duration {duration} s must be a multiple of leader_substep {sub} s")
-        if self._rng is None:
-            raise ValueError("Leader.advance called before reset")
-        if rng is not None:
-            self._rng = rng
+        return n
+
+    def _times(self, n: int) -> FloatArray:
+        sub = self.config.leader_substep
         grid = self._grid_cache.get(n)
         if grid is None:
             grid = sub * np.arange(1, n + 1, dtype=np.float64)
             self._grid_cache[n] = grid
+        times = grid + self.time
+        times[-1] = self.time + n * sub
+        return times
+
+    def advance(
+        self,
+        duration: float,
+        rng: np.random.Generator | None = None,
+        robot_path: FloatArray | None = None,
+    ) -> tuple[FloatArray, FloatArray]:
+        """Walk for ``duration`` seconds (a positive multiple of ``leader_substep``).
+
+        Returns ``(times (n,), positions (n, 2))`` at the substep times
+        ``time + substep * (1..n)`` of the advance (the last one is the new :attr:`time`).
+        :meth:`position_at` answers any time of the last advance.
+
+        ``robot_path`` (optional): the robot's positions ``(n, 2)`` [m] at those same times
+        (see :meth:`substep_times`); the leader then yields to the robot (module docstring).
+        A wrong shape or a non-finite value raises ``ValueError`` before anything changes.
+        """
+        n = self._substeps(duration)
+        if self._rng is None:
+            raise ValueError("Leader.advance called before reset")
+        robot: FloatArray | None = None
+        if robot_path is not None:
+            robot = np.asarray(robot_path, dtype=np.float64)
+            if robot.shape != (n, 2):
+                raise ValueError(
+                    f"robot_path must have shape ({n}, 2) (one robot position per leader substep), got {robot.shape}"
+                )
+            if not np.all(np.isfinite(robot)):
+                raise ValueError("robot_path must be finite")
+        if rng is not None:
+            self._rng = rng
         t_prev = self.time
-        t_new = t_prev + n * sub
+        t_new = t_prev + n * self.config.leader_substep
         if self._end_t < t_new:
             self._ensure_planned(t_new)
         if self._legs_t1[0] < t_prev:
             self._prune(t_prev)
-        times = grid + t_prev
-        times[-1] = t_new
+        times = self._times(n)
         i = self._cur
-        if self._legs_t1[i] > t_new and self._legs_t0[i] <= t_prev:
-            # fast path: the whole advance on the current leg, which stays current
+        fast = self._legs_t1[i] > t_new and self._legs_t0[i] <= t_prev
+        if fast:  # the whole advance on the current leg, which stays current
             t0s, p0s, vs = self._arrays if self._arrays is not None else self._leg_arrays()
             positions = p0s[i] + vs[i] * (times - t0s[i])[:, None]
+        else:
+            positions = self._eval(times)
+        if robot is not None and self._in_reach(positions, robot):
+            positions = self._yield_walk(positions, times, robot, t_prev, t_new)
+        elif fast:
             self._window_start = t_prev
             self.time = t_new
             self._history.append(positions)
             self.position = positions[-1].copy()
+            if self._yielding:  # moving again: the velocity was zeroed while waiting
+                self._yielding = False
+                self.velocity = vs[i]
+            self._waited = 0.0
             return times, positions
-        positions = self._eval(times)
+        else:
+            self._yielding = False
+            self._waited = 0.0
         self._window_start = t_prev
         self.time = t_new
         self._history.append(positions)
         self._update_state(positions[-1])
+        if self._yielding:
+            self.velocity = np.zeros(2)
         return times, positions
+
+    # -- yielding ------------------------------------------------------------------------------
+    def _in_reach(self, positions: FloatArray, robot: FloatArray) -> bool:
+        """Vectorised pre-test: does any planned substep position come within yield reach?"""
+        d = positions - robot
+        dd = d * d
+        reach = self.yield_reach
+        return bool(np.minimum.reduce(dd[:, 0] + dd[:, 1]) < reach * reach)
+
+    def _yield_walk(
+        self, planned: FloatArray, times: FloatArray, robot: FloatArray, t_prev: float, t_new: float
+    ) -> FloatArray:
+        """Slow path: walk substep by substep from the first one within reach, waiting or replanning."""
+        reach2 = self.yield_reach * self.yield_reach
+        patience = self.config.leader_yield_patience
+        d = planned - robot
+        near = np.flatnonzero(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < reach2)
+        k0 = int(near[0])
+        positions = planned.copy()
+        if k0 > 0:  # it moved before coming within reach
+            self._waited = 0.0
+            self._yielding = False
+        prev = positions[k0 - 1].copy() if k0 > 0 else self.position.copy()
+        t_a = float(times[k0 - 1]) if k0 > 0 else t_prev
+        for j in range(k0, times.shape[0]):
+            t_j = float(times[j])
+            r = robot[j]
+            cand = self._eval1(t_j)
+            if self._blocked(prev, cand, r, reach2) and self._waited >= patience - _EPS_T:
+                self._replan_away(t_a, prev, r, t_new)
+                cand = self._eval1(t_j)
+            if self._blocked(prev, cand, r, reach2):
+                self._delay(t_a, t_j - t_a, prev)
+                self._waited += t_j - t_a
+                self._yielding = True
+                cand = prev.copy()
+            else:
+                self._waited = 0.0
+                self._yielding = False
+            positions[j] = cand
+            prev = cand
+            t_a = t_j
+        return positions
+
+    def _eval1(self, t: float) -> FloatArray:
+        """Position [m] at one time ``t`` [s] of the plan (scalar twin of :meth:`_eval`)."""
+        k = self._leg_index(t)
+        px, py = self._legs_p0[k]
+        vx, vy = self._legs_v[k]
+        dt = t - self._legs_t0[k]
+        return np.array([px + vx * dt, py + vy * dt])
+
+    @staticmethod
+    def _blocked(prev: FloatArray, cand: FloatArray, robot: FloatArray, reach2: float) -> bool:
+        """True if moving ``prev -> cand`` ends within reach of ``robot`` and brings it closer."""
+        dc = (cand[0] - robot[0]) ** 2 + (cand[1] - robot[1]) ** 2
+        if dc >= reach2:
+            return False
+        dp = (prev[0] - robot[0]) ** 2 + (prev[1] - robot[1]) ** 2
+        return bool(dc < dp)
+
+    def _leg_index(self, t: float) -> int:
+        """Index of the leg holding time ``t`` (the last with ``t0 <= t``)."""
+        return max(0, bisect.bisect_right(self._legs_t0, t) - 1)
+
+    def _delay(self, t_a: float, wait: float, pos: FloatArray) -> None:
+        """Hold ``pos`` from ``t_a`` for ``wait`` s: insert (or extend) a yield leg, shift the rest."""
+        i = self._leg_index(t_a)
+        if i > 0 and self._legs_kind[i - 1] == YIELD and abs(self._legs_t1[i - 1] - t_a) <= _EPS_T:
+            self._legs_t1[i - 1] += wait
+            shift_from = i
+        else:
+            p = (float(pos[0]), float(pos[1]))
+            model = self._legs_model[i]
+            split = self._legs_t0[i] < t_a - _EPS_T
+            # standing keeps the heading of the last moving leg: the one split, else the one before
+            heading = self._legs_heading[i] if split or i == 0 else self._legs_heading[i - 1]
+            if split:  # split leg i at t_a
+                self._insert_leg(i + 1, t_a, self._legs_t1[i], p, self._legs_v[i], self._legs_kind[i],
+                                 model, heading)
+                self._legs_t1[i] = t_a
+                i += 1
+            self._insert_leg(i, t_a, t_a + wait, p, (0.0, 0.0), YIELD, model, heading)
+            shift_from = i + 1
+        for k in range(shift_from, len(self._legs_t0)):
+            self._legs_t0[k] += wait
+            self._legs_t1[k] += wait
+        self._end_t += wait
+        self._arrays = None
+
+    def _insert_leg(self, k: int, t0: float, t1: float, p0: tuple[float, float], v: tuple[float, float],
+                    kind: str, model: str, heading: float) -> None:
+        self._legs_t0.insert(k, t0)
+        self._legs_t1.insert(k, t1)
+        self._legs_p0.insert(k, p0)
+        self._legs_v.insert(k, v)
+        self._legs_kind.insert(k, kind)
+        self._legs_model.insert(k, model)
+        self._legs_heading.insert(k, heading)
+        if k <= self._cur:
+            self._cur += 1
+
+    def _replan_away(self, t_a: float, pos: FloatArray, robot: FloatArray, t_new: float) -> None:
+        """Cut the plan at ``t_a`` (position ``pos``) and walk a clear leg away from ``robot``."""
+        rng = self._rng
+        assert rng is not None
+        cfg = self.config
+        i = self._leg_index(t_a)
+        model = self._legs_model[i]
+        keep = i + 1 if self._legs_t0[i] < t_a - _EPS_T else i
+        if keep == 0:  # the plan starts at t_a: keep a zero-length yield leg so the window is covered
+            self._legs_t0[0] = self._legs_t1[0] = t_a
+            self._legs_p0[0] = (float(pos[0]), float(pos[1]))
+            self._legs_v[0] = (0.0, 0.0)
+            self._legs_kind[0] = YIELD
+            keep = 1
+        for lst in (self._legs_t0, self._legs_t1, self._legs_p0, self._legs_v, self._legs_kind, self._legs_model, self._legs_heading):
+            del lst[keep:]
+        self._legs_t1[-1] = t_a
+        self._cur = min(self._cur, keep - 1)
+        self._arrays = None
+        self._end_pos = (float(pos[0]), float(pos[1]))
+        self._end_t = t_a
+        self._last_move = None
+        for k in range(len(self._legs_t0) - 1, -1, -1):
+            if self._legs_kind[k] not in _STANDING:
+                (px, py), (vx, vy) = self._legs_p0[k], self._legs_v[k]
+                dt = self._legs_t1[k] - self._legs_t0[k]
+                if dt > 0.0:
+                    self._last_move = ((px, py), (px + vx * dt, py + vy * dt))
+                    break
+        away = math.atan2(float(pos[1] - robot[1]), float(pos[0] - robot[0]))
+        lo, hi = cfg.leader_leg_length
+        for attempt in range(_AWAY_TRIES):
+            u = rng.random(3)
+            spread = min(0.5 * math.pi, 0.5 * cfg.leader_turn_max * (1.0 + attempt / 4.0))
+            heading = away + (2.0 * float(u[0]) - 1.0) * spread
+            length = (lo + (hi - lo) * float(u[1])) * 0.5 ** (attempt // 8)
+            speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(u[2])
+            if self._try_leg(heading, length, speed, WALK, model):
+                break
+        self._waited = 0.0
+        self._ensure_planned(t_new)
 
     def position_at(self, t: float | FloatArray) -> FloatArray:
         """Position [m] at time(s) ``t`` within the last advance ``[time - duration, time]``.

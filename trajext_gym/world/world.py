@@ -300,14 +300,32 @@ class World:
         self._robot_position = _as_point(position, "robot position")
         self._dirty = True
 
-    def step_leader(self, duration: float, rng: np.random.Generator | None = None) -> tuple[FloatArray, FloatArray]:
+    def leader_times(self, duration: float) -> FloatArray:
+        """The substep times ``(n,)`` [s] the next :meth:`step_leader` of ``duration`` s returns.
+
+        Compute the robot's positions at these times and pass them as ``robot_path``.
+        """
+        return self.leader.substep_times(duration)
+
+    def step_leader(
+        self,
+        duration: float,
+        rng: np.random.Generator | None = None,
+        robot_path: ArrayLike | None = None,
+    ) -> tuple[FloatArray, FloatArray]:
         """Advance the leader by ``duration`` s (a multiple of ``leader_substep``).
 
         Returns ``(times (n,), positions (n, 2))`` at the substep times of the advance, the last
         being the new :attr:`time`; ``world.leader.position_at(t)`` answers any time in it.
         ``rng`` (optional) replaces the generator stored at reset for the leader's next legs.
+        ``robot_path`` (optional, ``(n, 2)`` [m]): the robot's positions at those substep times
+        (:meth:`leader_times`); the leader then yields to the robot: it does not step closer than
+        ``robot_radius + leader_radius + leader_yield_margin`` to it, waits (counted as
+        standing), and after ``leader_yield_patience`` s replans a leg away from it. Without it
+        the leader walks its plan unchanged.
         """
-        out = self.leader.advance(duration, rng)
+        path = None if robot_path is None else np.asarray(robot_path, dtype=np.float64)
+        out = self.leader.advance(duration, rng, robot_path=path)
         self._dirty = True
         return out
 
