@@ -1,0 +1,721 @@
+"""The leader-following environment: a policy designates the waypoints of the robot's trajectory.
+
+See :class:`LeaderFollowEnv` (its docstring is the documentation).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import ArrayLike, NDArray
+
+from trajext_gym.core.extender import BatchEvaluation, ExtenderState, TrajectoryExtender
+from trajext_gym.core.polynomial import PolySegment
+from trajext_gym.core.restrictions import LIMIT_NAMES, CheckResult, Restrictions
+from trajext_gym.core.solver import ExtensionSolver
+from trajext_gym.envs.config import LeaderFollowConfig
+from trajext_gym.envs.observation import ObservationCodec
+from trajext_gym.envs.reward import StepOutcome, reward_terms
+from trajext_gym.world.world import SweepHit, World
+
+__all__ = ["VIOLATION_NAMES", "LeaderFollowEnv", "WaypointBatchCheck", "WaypointCheck"]
+
+FloatArray = NDArray[np.float64]
+
+VIOLATION_NAMES: tuple[str, ...] = (*LIMIT_NAMES, "collision", "coasting")
+"""Every reason a waypoint can be rejected: the restrictions' limits, the world's collision sweep,
+and ``"coasting"`` (STOP state but the robot has not reached its stop point yet, only when m > 2:
+no restart is possible before it stands still; reported by the what-if checks only — ``step``
+flags it as ``info["coasting"]`` and does not count it as a rejection)."""
+
+_HEADING_SPEED = 1e-3  # m/s: below this the velocity direction is not trusted as the heading
+
+
+class _SweepValidator:
+    """The world's collision sweep as a ``TrajectoryExtender`` batch validator.
+
+    (``World.validator`` is a bound method and has no ``validate_batch`` attribute, so the
+    extender would not find the batched sweep on it.)
+    """
+
+    __slots__ = ("world",)
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+
+    def __call__(self, segment: PolySegment) -> tuple[str, ...]:
+        return self.world.validator(segment)
+
+    def validate_batch(
+        self, coeffs: FloatArray, t0: float, duration: float
+    ) -> list[tuple[str, ...]]:
+        return self.world.validate_batch(coeffs, t0, duration)
+
+
+@dataclass(frozen=True)
+class WaypointCheck:
+    """Result of :meth:`LeaderFollowEnv.check_waypoint` (the same test ``step`` applies).
+
+    Attributes:
+        ok: the waypoint would be accepted (a NONE/stop action is always "ok").
+        violations: names (from :data:`VIOLATION_NAMES`) of the failed checks; empty when ok.
+        waypoint: the designated waypoint, world frame [m] (the stop point for a NONE action).
+        segment: the candidate segment (None for a NONE action or while coasting).
+        check: the restrictions' verdict with maxima and margins (None when not evaluated).
+        stop: the action was a NONE (voluntary stop, ``stop_action=True`` only).
+    """
+
+    ok: bool
+    violations: tuple[str, ...]
+    waypoint: FloatArray
+    segment: PolySegment | None
+    check: CheckResult | None
+    stop: bool = False
+
+
+@dataclass(frozen=True)
+class WaypointBatchCheck:
+    """Result of :meth:`LeaderFollowEnv.check_waypoints` for ``K`` actions.
+
+    Attributes:
+        ok: ``(K,)`` bool, the waypoint would be accepted (NONE actions are ok).
+        waypoints: ``(K, 2)`` designated waypoints, world frame [m].
+        stop: ``(K,)`` bool, the action is a NONE (voluntary stop).
+        violation_mask: ``(K, len(VIOLATION_NAMES))`` bool, columns in :data:`VIOLATION_NAMES` order.
+        max_speed: ``(K,)`` maximum candidate speed [m/s] (0 where not evaluated).
+        max_curvature: ``(K,)`` maximum curvature where speed > v_curv [1/m] (0 where not evaluated).
+    """
+
+    ok: NDArray[np.bool_]
+    waypoints: FloatArray
+    stop: NDArray[np.bool_]
+    violation_mask: NDArray[np.bool_]
+    max_speed: FloatArray
+    max_curvature: FloatArray
+
+    def __len__(self) -> int:
+        return int(self.ok.shape[0])
+
+    def violations(self, i: int) -> tuple[str, ...]:
+        """Names of the checks candidate ``i`` fails."""
+        return tuple(
+            n for n, bad in zip(VIOLATION_NAMES, self.violation_mask[i], strict=True) if bad
+        )
+
+
+class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    r"""Follow a walking leader by designating, every Δt, the next waypoint of the trajectory.
+
+    ## Description
+
+    The robot's trajectory is built by the iterative extension of Kawabata (2016): a chain of
+    degree-``n`` polynomial segments, each lasting ``m·Δt``, each starting at the junction with the
+    current segment's position and velocity, passing through its ``m-1`` carried-over waypoints and
+    ending at rest on the newly designated waypoint (so the robot can stop at the end of any
+    segment). The agent is the paper's ``DesignateWaypoint()``; one step is one turn of the paper's
+    Algorithm 1 and lasts Δt of simulated time (default 2 s):
+
+    1. the action designates a waypoint; it gives a candidate segment: the extension of the current
+       segment (state EXECUTE), or a restart from rest at the stop point (state STOP, once the
+       robot stands still);
+    2. the candidate is accepted when it passes ``CheckRestrictions`` (speed ≤ ``v_max``
+       everywhere, curvature ≤ ``c_max`` where speed > ``v_curv``, turn rate ≤ ``omega_max``) AND
+       the world's collision sweep of the robot disc over the whole candidate
+       (``collision_check=True``);
+    3. accepted: the robot drives the first Δt of the new segment; rejected: a penalty, ``info``
+       names the failed checks, the state becomes STOP and the robot keeps driving the current
+       segment towards its stop point (with the default m = 2 it stands there at the end of this
+       step); a NONE (``stop_action``) does the same without penalty;
+    4. meanwhile the leader walks for Δt (legs, pauses, reversals); it yields to the robot:
+       it waits rather than step within a keep-off distance of it, and walks away after a while.
+
+    While STOP the robot stands at its stop point (stop penalty, unless the leader stands too);
+    the next accepted waypoint restarts from rest. The episode goes on through stops. Because
+    accepted segments are swept, obstacle collisions only happen with ``collision_check=False``
+    (learning without the oracle: candidates are then only checked against the restrictions and
+    a contact along the driven path terminates); contact with the leader (centre distance <
+    robot_radius + leader_radius on the leader's 0.1 s substep grid) can always happen.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)`` (``(3,)`` with ``stop_action=True``). The robot frame at the
+    decision time: origin at the robot, x along its heading (direction of the junction velocity,
+    or the last heading when at rest — at reset, towards the leader), y to the left. The waypoint
+    is
+
+        ``waypoint = anchor + R(heading) · S · a[:2]``
+
+    with ``anchor`` the last carried-over waypoint, i.e. the current segment's end: the point where
+    the robot stops anyway. The zero action thus means "come to rest where you were going to
+    stop". ``S = action_scale`` (default 0.8 m, calibrated on the acceptance region: a restart
+    from rest reaches 0.78 m, an extension while cruising ~0.6 m ahead and ~0.5 m sideways of the
+    anchor) reaches a bit beyond what the limits allow, so the policy can also ask for
+    infeasible points (they are rejected). With ``stop_action=True``,
+    ``a[2] > 0`` means NONE (voluntary stop at the end of the current segment). Out-of-range
+    actions are clipped to [-1, 1]; a NaN/inf action or a wrong shape raises ``ValueError`` and
+    changes nothing. Helpers: :meth:`action_to_waypoint`, :meth:`waypoint_to_action`, and for
+    observation-only heuristics :meth:`ObservationCodec.target_to_action
+    <trajext_gym.envs.observation.ObservationCodec.target_to_action>` (``env.unwrapped.codec``).
+
+    ## Observation Space
+
+    A ``float32`` vector in the robot frame, clipped to its finite bounds. ``env.unwrapped
+    .obs_layout`` maps names to slices; ``env.unwrapped.codec.decode(obs)`` returns SI units.
+    Scales: ``reach = v_max·m·Δt`` (1.6 m), ``far = lost_distance`` (6 m). Indices for the
+    defaults (32 lidar rays, m = 2, 2-D action; m ≥ 3 inserts ``waypoints`` after ``anchor``):
+
+    | Num   | Name               | Observation                                           | Min | Max |
+    |-------|--------------------|-------------------------------------------------------|-----|-----|
+    | 0-1   | velocity           | robot velocity at the junction / v_max                | -2  | 2   |
+    | 2-3   | anchor             | stop point of the current segment / reach             | -2  | 2   |
+    | 4-5   | leader_position    | leader − robot / far (last seen when not visible)     | -2  | 2   |
+    | 6-7   | leader_velocity    | leader velocity / v_max (last seen)                   | -2  | 2   |
+    | 8-9   | leader_from_anchor | leader − anchor / far (last seen)                     | -2  | 2   |
+    | 10    | leader_visible     | 1 if in line of sight and within sight_range          | 0   | 1   |
+    | 11    | leader_age         | time since the leader was last seen / lost_time       | 0   | 1   |
+    | 12-43 | lidar              | ranges / lidar_range; ray i at heading + 2πi/32       | 0   | 1   |
+    | 44    | stopped            | 1 in the STOP state                                   | 0   | 1   |
+    | 45    | time_to_stop       | time until the robot is at rest / (m·Δt)              | 0   | 1   |
+    | 46-47 | prev_action        | previous clipped action                               | -1  | 1   |
+    | 48    | prev_rejected      | 1 if the previous waypoint was rejected               | 0   | 1   |
+
+    ## Rewards
+
+    Named terms, weighted by ``reward=RewardWeights(...)``, all reported in ``info["rewards"]``
+    every step (their sum is the reward): ``alive`` (+0.3 per non-terminal step), ``tracking``
+    (+exp(−(d − follow_distance)² / 2σ²) ∈ [0, 1], d the robot–leader distance, σ = 0.5 m),
+    ``rejection`` (−0.1), ``stop`` (−0.1 per step standing while the leader moves),
+    ``smoothness`` (−0.05 × the acceleration jump at the junction / (v_max/Δt), capped at 1),
+    ``collision`` (−10, terminal), ``leader_lost`` (−10, terminal). The weights are validated so
+    that ``alive ≥ rejection + stop + smoothness``: a non-terminal step earns ≥ 0 and a terminal
+    one only loses, so crashing or losing the leader is never better than carrying on.
+
+    ## Starting State
+
+    The world is rebuilt from the seed: obstacles of the level, the leader at a random free point
+    with a random heading, the robot ``robot_start_distance`` (1 m) behind it, at rest, in the
+    STOP state, facing the leader (which it sees). The first accepted waypoint starts it.
+
+    ## Episode End
+
+    Termination: a collision (with the leader; with an obstacle or the arena wall only when
+    ``collision_check=False``), or the leader lost (farther than ``lost_distance`` = 6 m, or out of
+    sight longer than ``lost_time`` = 20 s). Truncation: the time limit of the registered ids,
+    200 steps (400 s). ``info["is_success"]`` (every step): not terminated and the mean
+    |d − follow_distance| so far below ``success_tolerance`` (0.75 m) — SB3 reads it on the final
+    step.
+
+    ``info`` keys every step: ``restriction_failed`` (bool, the waypoint was rejected for any
+    reason), ``failed_restrictions`` (tuple of names from :data:`VIOLATION_NAMES`), ``accepted``,
+    ``voluntary_stop``, ``coasting`` (m > 2 only: STOP but still driving to the stop point, no
+    candidate exists; the action is ignored without penalty), ``stopped`` (standing at the end
+    of the step), ``state`` ("EXECUTE" or "STOP"), ``collision`` (bool), ``collision_with`` ("" or "leader"/"box"/"wall"/"circle"/
+    "arena"), ``leader_lost``, ``leader_visible``, ``distance_to_leader`` [m],
+    ``distance_error`` [m], ``cost`` (1.0 on a rejection or collision, else 0.0), ``rewards``
+    (dict), ``waypoint`` (world frame [m]), ``t`` [s], ``is_success``.
+
+    ## Arguments
+
+    ``gymnasium.make(ID, render_mode=None, **config)`` where ``config`` are the fields of
+    :class:`~trajext_gym.envs.config.LeaderFollowConfig` (``dt``, ``m``, ``n``, ``v_max``,
+    ``c_max``, ``v_curv``, ``omega_max``, ``objective``, ``continuity``, ``action_scale``,
+    ``stop_action``, ``collision_check``, ``follow_distance``, ``sight_range``,
+    ``lost_distance``, ``lost_time``, ``track_sigma``, ``success_tolerance``, ``reward``) or of
+    :class:`~trajext_gym.world.WorldConfig` (``lidar_rays``, ``lidar_range``,
+    ``leader_speed_max``, ...). Unknown keys and bad values raise ``ValueError``. The config is
+    fixed at construction (``env.unwrapped.config``). ``render_mode`` is ``"rgb_array"`` or
+    ``"human"`` (pygame, ``pip install trajext-gym[render]``).
+
+    What-if queries (no state change), used by search heuristics: :meth:`check_waypoint` and the
+    vectorised :meth:`check_waypoints`. Read-only inspection (plots, tests; a policy should use
+    the observation): :attr:`world`, :attr:`extender` (its ``trajectory`` is the driven path),
+    :attr:`robot_position`, :attr:`heading`, :attr:`anchor`, :attr:`config`, :attr:`codec`.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 4}  # noqa: RUF012
+
+    def __init__(self, render_mode: str | None = None, **config_kwargs: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
+        self.config = LeaderFollowConfig.from_kwargs(**config_kwargs)
+        cfg = self.config
+        self.render_mode = render_mode
+        self.solver = ExtensionSolver(
+            n=cfg.n, m=cfg.m, dt=cfg.dt, objective=cfg.objective, continuity=cfg.continuity
+        )
+        self.restrictions = Restrictions(
+            v_max=cfg.v_max, c_max=cfg.c_max, v_curv=cfg.v_curv, omega_max=cfg.omega_max
+        )
+        self.world = World(cfg.world_config)
+        self.codec = ObservationCodec(cfg)
+        self.obs_layout: dict[str, slice] = dict(self.codec.layout)
+        self.observation_space = spaces.Box(self.codec.low, self.codec.high, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (cfg.action_dim,), dtype=np.float32)
+        self._ext: TrajectoryExtender | None = None
+        self._heading = 0.0
+        self._renderer: Any = None
+        # per-episode state (set by _reset_state)
+        self._prev_action: FloatArray
+        self._prev_rejected: bool
+        self._err_sum: float
+        self._n_steps: int
+        self._last_waypoint: FloatArray | None
+        self._last_rejected: PolySegment | None
+        self._last_accepted: bool
+        self._last_failed: tuple[str, ...]
+        self._last_collision: str
+        self._lidar: FloatArray
+        self._pos: FloatArray
+        self._vel: FloatArray
+        self._seen_position: FloatArray
+        self._seen_velocity: FloatArray
+        self._seen_time: float
+        self._visible: bool
+        self._reset_state()
+
+    # ------------------------------------------------------------------------------------------
+    # gymnasium API
+    # ------------------------------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Rebuild the world from the seed; the robot starts at rest (STOP) facing the leader.
+
+        ``options`` is not used: it must be None or empty (anything else raises ``ValueError``).
+        """
+        if options:
+            raise ValueError(f"reset options are not supported, got keys {sorted(options)}")
+        super().reset(seed=seed)
+        self.world.reset(self.np_random)
+        p0 = self.world.robot_position
+        lp = self.world.leader.position
+        self._heading = math.atan2(float(lp[1] - p0[1]), float(lp[0] - p0[0]))
+        validator = _SweepValidator(self.world) if self.config.collision_check else None
+        self._ext = TrajectoryExtender(
+            self.solver,
+            self.restrictions,
+            start_position=p0,
+            t0=0.0,
+            validator=validator,
+        )
+        self._reset_state()
+        self._pos = p0.copy()
+        self._vel = np.zeros(2)
+        self._seen_position = lp.copy()
+        self._seen_velocity = self.world.leader.velocity.copy()
+        self._seen_time = 0.0
+        self._visible = True
+        d = float(math.hypot(*(lp - p0)))
+        obs = self._observe()
+        info = {"distance_to_leader": d, "leader_visible": True, "t": 0.0}
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(
+        self, action: ArrayLike
+    ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
+        """Designate the next waypoint and simulate Δt (see the class docstring)."""
+        ext = self._require()
+        a = self._clip_action(action)
+        cfg = self.config
+        world = self.world
+        t0 = ext.t
+        prev_seg = ext.current_segment
+        stop_req = cfg.stop_action and a[2] > 0.0
+        if stop_req:
+            waypoint = ext.stop_position
+            result = ext.extend(None)
+            violations: tuple[str, ...] = ()
+        else:
+            waypoint = self._waypoint(a[:2])
+            result = ext.extend(waypoint)
+            ev = result.evaluation
+            violations = () if result.accepted or ev is None else tuple(ev.violations)
+        accepted = bool(result.accepted)
+        # coasting (STOP, m > 2, not yet at rest): no candidate exists, nothing was rejected
+        coasting = result.reason == "coasting"
+        if coasting:
+            violations = ()
+        rejected = not accepted and not stop_req and not coasting
+        t1 = t0 + cfg.dt
+
+        # smoothness: acceleration jump at the junction of an accepted segment
+        accel_jump = 0.0
+        if accepted and result.segment is not None:
+            ox, oy = (
+                self._acceleration(prev_seg, t0)
+                if prev_seg is not None and t0 < prev_seg.t_end
+                else (0.0, 0.0)
+            )
+            nx, ny = self._acceleration(result.segment, t0)
+            accel_jump = math.hypot(nx - ox, ny - oy)
+
+        # the leader walks Δt; the robot drives the committed trajectory
+        # the leader walks Δt and yields to the robot, which drives its committed trajectory
+        times = world.leader_times(cfg.dt)
+        robot_path = self._positions(times)
+        times, leader_path = world.step_leader(cfg.dt, self.np_random, robot_path=robot_path)
+        collision_with = ""
+        end_position = robot_path[-1]
+        if world.leader_contact(robot_path, leader_path):
+            collision_with = "leader"
+        if not cfg.collision_check:
+            hit = self._sweep_driven(t0, t1)
+            if hit is not None:
+                collision_with = hit.what
+                end_position = hit.point
+        world.set_robot(end_position)
+        collision = collision_with != ""
+
+        # sensing the leader
+        leader = world.leader
+        lp = leader.position
+        dist = float(math.hypot(float(lp[0] - end_position[0]), float(lp[1] - end_position[1])))
+        self._visible = dist <= cfg.sight_range and world.line_of_sight(end_position, lp)
+        if self._visible:
+            self._seen_position = lp.copy()
+            self._seen_velocity = leader.velocity.copy()
+            self._seen_time = t1
+        lost = dist > cfg.lost_distance or (t1 - self._seen_time) > cfg.lost_time
+
+        # heading for the next decision
+        v1 = self._velocity(t1)
+        self._pos = np.array(end_position, dtype=np.float64)
+        self._vel = v1
+        if math.hypot(float(v1[0]), float(v1[1])) > _HEADING_SPEED:
+            self._heading = math.atan2(float(v1[1]), float(v1[0]))
+
+        at_rest = ext.at_rest
+        outcome = StepOutcome(
+            distance=dist,
+            rejected=rejected,
+            at_rest=at_rest,
+            leader_standing=bool(leader.is_standing),
+            accel_jump=accel_jump,
+            collision=collision,
+            leader_lost=lost,
+        )
+        rewards = reward_terms(outcome, cfg)
+        reward = float(sum(rewards.values()))
+        terminated = collision or lost
+
+        err = abs(dist - cfg.follow_distance)
+        self._err_sum += err
+        self._n_steps += 1
+        self._prev_action[:] = a
+        self._prev_rejected = rejected
+        self._last_waypoint = np.asarray(waypoint, dtype=np.float64).copy()
+        self._last_rejected = (
+            result.evaluation.segment if rejected and result.evaluation is not None else None
+        )
+        self._last_accepted = accepted
+        self._last_failed = violations
+        self._last_collision = collision_with
+
+        obs = self._observe()
+        info: dict[str, Any] = {
+            "t": t1,
+            "accepted": accepted,
+            "restriction_failed": rejected,
+            "failed_restrictions": violations,
+            "voluntary_stop": bool(stop_req),
+            "coasting": coasting,
+            "stopped": bool(at_rest),
+            "state": ext.state.name,
+            "collision": collision,
+            "collision_with": collision_with,
+            "leader_lost": bool(lost),
+            "leader_visible": bool(self._visible),
+            "distance_to_leader": dist,
+            "distance_error": err,
+            "cost": 1.0 if (rejected or collision) else 0.0,
+            "rewards": rewards,
+            "waypoint": self._last_waypoint.copy(),
+            "is_success": bool(
+                not terminated and self._err_sum / self._n_steps < cfg.success_tolerance
+            ),
+        }
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, False, info
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """``rgb_array``: an ``(H, W, 3)`` uint8 frame of fixed shape; ``human``: a pygame window."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called without a render_mode; pass render_mode='rgb_array' or 'human' "
+                "to gymnasium.make"
+            )
+            return None
+        from trajext_gym.envs.render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.config, self.render_mode, self.metadata["render_fps"])
+        return self._renderer.draw(self)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ------------------------------------------------------------------------------------------
+    # action mapping (public helpers)
+    # ------------------------------------------------------------------------------------------
+    @property
+    def extender(self) -> TrajectoryExtender:
+        """The Algorithm 1 state machine of the current episode (read it; do not drive it).
+
+        Its ``trajectory`` is the driven (resultant) trajectory, ``current_segment`` the last
+        committed segment, ``state``/``stop_time``/``stop_position`` the stop bookkeeping.
+        """
+        return self._require()
+
+    @property
+    def heading(self) -> float:
+        """Heading of the robot frame at the current decision time [rad]."""
+        return self._heading
+
+    @property
+    def robot_position(self) -> FloatArray:
+        """Robot position at the current decision time, world frame [m]."""
+        self._require()
+        return self._pos.copy()
+
+    @property
+    def anchor(self) -> FloatArray:
+        """The anchor (the current segment's stop point), world frame [m]."""
+        return self._require().stop_position
+
+    def action_to_waypoint(self, action: ArrayLike) -> FloatArray:
+        """World-frame waypoint [m] that ``action`` designates now (clipped; stop component ignored).
+
+        ``waypoint = anchor + R(heading) · action_scale · clip(a[:2], -1, 1)``.
+        """
+        self._require()
+        return self._waypoint(self._clip_action(action)[:2])
+
+    def waypoint_to_action(self, waypoint: ArrayLike) -> NDArray[np.float32]:
+        """The action designating the world-frame ``waypoint`` [m] (clipped to the box).
+
+        Inverse of :meth:`action_to_waypoint` inside the box; with ``stop_action`` the third
+        component is -1 (go).
+        """
+        self._require()
+        w = np.asarray(waypoint, dtype=np.float64)
+        if w.shape != (2,) or not np.all(np.isfinite(w)):
+            raise ValueError(f"waypoint must be a finite array of shape (2,), got {w!r}")
+        c, s = math.cos(self._heading), math.sin(self._heading)
+        d = (w - self.anchor) / self.config.action_scale
+        a = np.clip(np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]]), -1.0, 1.0)
+        if self.config.stop_action:
+            a = np.append(a, -1.0)
+        return a.astype(np.float32)
+
+    # ------------------------------------------------------------------------------------------
+    # what-if queries
+    # ------------------------------------------------------------------------------------------
+    def check_waypoint(self, action: ArrayLike) -> WaypointCheck:
+        """Would ``step(action)`` accept its waypoint? The same test, no state change.
+
+        Raises ``ValueError`` for a NaN/inf or wrongly shaped action (clipped like ``step``).
+        """
+        ext = self._require()
+        a = self._clip_action(action)
+        if self.config.stop_action and a[2] > 0.0:
+            return WaypointCheck(True, (), self.anchor, None, None, stop=True)
+        wp = self._waypoint(a[:2])
+        ev = ext.evaluate(wp)
+        return WaypointCheck(
+            ok=bool(ev.ok),
+            violations=tuple(ev.violations),
+            waypoint=wp,
+            segment=ev.segment,
+            check=ev.check,
+        )
+
+    def check_waypoints(self, actions: ArrayLike) -> WaypointBatchCheck:
+        """Vectorised :meth:`check_waypoint` for ``actions`` of shape ``(K, action_dim)``.
+
+        One batched restrictions check and one batched sweep for all K candidates.
+        """
+        ext = self._require()
+        acts = np.asarray(actions, dtype=np.float64)
+        dim = self.config.action_dim
+        if acts.ndim != 2 or acts.shape[1] != dim:
+            raise ValueError(f"actions must have shape (K, {dim}), got {acts.shape}")
+        if not np.all(np.isfinite(acts)):
+            bad = np.flatnonzero(~np.all(np.isfinite(acts), axis=1))
+            raise ValueError(f"actions must be finite; rows {bad[:10].tolist()} are not")
+        acts = np.clip(acts, -1.0, 1.0)
+        k = acts.shape[0]
+        stop = acts[:, 2] > 0.0 if self.config.stop_action else np.zeros(k, dtype=bool)
+        wps = self._waypoints(acts[:, :2])
+        mask = np.zeros((k, len(VIOLATION_NAMES)), dtype=bool)
+        max_speed = np.zeros(k)
+        max_curv = np.zeros(k)
+        go = ~stop
+        if go.any():
+            ev = ext.evaluate_batch(wps[go])
+            mask[go] = self._batch_mask(ev, int(go.sum()))
+            if ev.check is not None:
+                max_speed[go] = ev.check.max_speed
+                max_curv[go] = ev.check.max_curvature
+        wps[stop] = self.anchor
+        ok: NDArray[np.bool_] = np.logical_not(mask.any(axis=1))
+        return WaypointBatchCheck(ok, wps, stop, mask, max_speed, max_curv)
+
+    # ------------------------------------------------------------------------------------------
+    # internals
+    # ------------------------------------------------------------------------------------------
+    def _reset_state(self) -> None:
+        self._prev_action = np.zeros(self.config.action_dim)
+        self._prev_rejected = False
+        self._err_sum = 0.0
+        self._n_steps = 0
+        self._last_waypoint = None
+        self._last_rejected = None
+        self._last_accepted = True
+        self._last_failed = ()
+        self._last_collision = ""
+        self._lidar = np.zeros(self.config.world_config.lidar_rays)
+        self._pos = np.zeros(2)
+        self._vel = np.zeros(2)
+        self._seen_position = np.zeros(2)
+        self._seen_velocity = np.zeros(2)
+        self._seen_time = 0.0
+        self._visible = True
+
+    def _require(self) -> TrajectoryExtender:
+        if self._ext is None:
+            raise gym.error.ResetNeeded("call reset() before using the environment")
+        return self._ext
+
+    def _clip_action(self, action: ArrayLike) -> FloatArray:
+        a = np.asarray(action, dtype=np.float64)
+        dim = self.config.action_dim
+        if a.shape != (dim,):
+            raise ValueError(f"action must have shape ({dim},), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        return np.minimum(np.maximum(a, -1.0), 1.0)
+
+    def _waypoint(self, a2: FloatArray) -> FloatArray:
+        c, s = math.cos(self._heading), math.sin(self._heading)
+        S = self.config.action_scale
+        x, y = float(a2[0]) * S, float(a2[1]) * S
+        anchor = self._require().stop_position
+        return np.array([anchor[0] + c * x - s * y, anchor[1] + s * x + c * y])
+
+    def _waypoints(self, a2: FloatArray) -> FloatArray:
+        c, s = math.cos(self._heading), math.sin(self._heading)
+        rot = np.array(((c, -s), (s, c)))
+        return self.anchor[None, :] + (self.config.action_scale * a2) @ rot.T
+
+    @staticmethod
+    def _batch_mask(ev: BatchEvaluation, k: int) -> NDArray[np.bool_]:
+        """(k, len(VIOLATION_NAMES)) mask from the extender's batch evaluation."""
+        mask = np.zeros((k, len(VIOLATION_NAMES)), dtype=bool)
+        if ev.check is not None:
+            mask[:, : len(LIMIT_NAMES)] = ev.check.violation_mask
+        col = {name: j for j, name in enumerate(VIOLATION_NAMES)}
+        for i in np.flatnonzero(~ev.ok).tolist():
+            for name in ev.violations[i]:
+                mask[i, col[name]] = True
+        return mask
+
+    def _sweep_driven(self, t0: float, t1: float) -> SweepHit | None:
+        """Sweep the path actually driven over [t0, t1] (``collision_check=False`` only)."""
+        seg = self._require().current_segment
+        if seg is None or seg.degree == 0:
+            return None
+        lo, hi = max(t0, seg.t0), min(t1, seg.t_end)
+        if hi - lo <= 1e-9:
+            return None  # standing still at a point that was reached without contact
+        return self.world.sweep(seg, lo, hi)
+
+    def _positions(self, times: FloatArray) -> FloatArray:
+        """Robot positions ``(N, 2)`` at ``times`` >= the last junction (no earlier).
+
+        From the last committed segment alone: it is driven from its junction to its end, and
+        the robot holds its end point afterwards (the extender's invariant; tested against
+        ``TrajectoryExtender.position``) — cheaper than querying the piecewise trajectory.
+        """
+        ext = self._require()
+        seg = ext.current_segment
+        if seg is None:
+            return np.broadcast_to(ext.stop_position, (times.shape[0], 2)).copy()
+        tau = np.minimum(times, seg.t_end) - seg.t0
+        c = seg.coeffs
+        out = np.broadcast_to(c[-1], (tau.shape[0], 2)).copy()
+        col = tau[:, None]
+        for row in c[-2::-1]:
+            out *= col
+            out += row
+        return out
+
+    def _velocity(self, t: float) -> FloatArray:
+        """Robot velocity [m/s] at time ``t`` >= the last junction (0 after the stop point)."""
+        ext = self._require()
+        seg = ext.current_segment
+        if seg is None or t >= seg.t_end:
+            return np.zeros(2)
+        tau = t - seg.t0
+        vx = vy = 0.0
+        rows = seg.coeffs.tolist()
+        for i in range(len(rows) - 1, 0, -1):
+            vx = vx * tau + i * rows[i][0]
+            vy = vy * tau + i * rows[i][1]
+        return np.array((vx, vy))
+
+    @staticmethod
+    def _acceleration(seg: PolySegment, t: float) -> tuple[float, float]:
+        """Acceleration [m/s²] of ``seg`` at absolute time ``t`` (scalar Horner on its coeffs)."""
+        tau = t - seg.t0
+        ax = ay = 0.0
+        rows = seg.coeffs.tolist()
+        for i in range(len(rows) - 1, 1, -1):
+            k = i * (i - 1)
+            ax = ax * tau + k * rows[i][0]
+            ay = ay * tau + k * rows[i][1]
+        return ax, ay
+
+    def _observe(self) -> NDArray[np.float32]:
+        ext = self._require()
+        cfg = self.config
+        t = ext.t
+        p = self._pos
+        v = self._vel
+        anchor = ext.stop_position
+        if cfg.m >= 3:
+            times = t + cfg.dt * np.arange(1, cfg.m - 1, dtype=np.float64)
+            wps = self._positions(times) - p[None, :]
+        else:
+            wps = np.zeros((0, 2))
+        self._lidar = self.world.lidar(p, self._heading)
+        return self.codec.encode(
+            heading=self._heading,
+            velocity=v,
+            anchor=anchor - p,
+            waypoints=wps,
+            leader_position=self._seen_position - p,
+            leader_velocity=self._seen_velocity,
+            leader_visible=self._visible,
+            leader_age=t - self._seen_time,
+            lidar=self._lidar,
+            stopped=ext.state == ExtenderState.STOP,
+            time_to_stop=max(0.0, ext.stop_time - t),
+            prev_action=self._prev_action,
+            prev_rejected=self._prev_rejected,
+        )
