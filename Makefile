@@ -18,8 +18,16 @@ setup: $(BIN)/.installed
 test: setup
 	$(BIN)/python -m pytest -n 2 -q
 
+DEMO_ENV ?= TrajExt/LeaderFollow-v0
+DEMO_OUT ?= runs/demo
+
 demo: setup
-	$(BIN)/python examples/paper_cases.py --out demo_out
+	$(BIN)/python train.py --env $(DEMO_ENV) --hyperparams demo --seed 0 --out $(DEMO_OUT) --overwrite
+	$(BIN)/python evaluate.py --env $(DEMO_ENV) --episodes 10 --seed 0 --model $(DEMO_OUT)/model.zip \
+		--json $(DEMO_OUT)/eval.json --plots $(DEMO_OUT)/plots
+	$(BIN)/python examples/paper_cases.py --out $(DEMO_OUT)/paper_cases
+	$(BIN)/python examples/render_episode.py --env $(DEMO_ENV) --seed 0 --steps 60 --out $(DEMO_OUT)/episode.gif
+	@echo "demo outputs in $(DEMO_OUT)/ (model, eval.json, plots/, paper_cases/, episode.gif)"
 
 lint: setup
 	$(BIN)/ruff check .
@@ -32,4 +40,4 @@ bench: setup
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
 
 clean:
-	rm -rf $(VENV) demo_out .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) runs/demo .pytest_cache .mypy_cache .ruff_cache
