@@ -1,0 +1,501 @@
+"""Hand-written designators: ``random``, ``pursuit`` and ``feasible_search``.
+
+They read the observation through the environment's :class:`ObservationCodec` (robot frame,
+SI units: ``decode``) and designate a robot-frame target with ``target_to_action``; they never
+touch simulator internals. ``feasible_search`` additionally calls the environment's what-if query
+``env.unwrapped.check_waypoints(actions)``, which the paper's DesignateWaypoint retry loop
+(Kawabata 2016, Algorithm 1) is allowed to do.
+
+Geometry shared by the heuristics (robot frame at the decision time ``t``, metres):
+
+* the *anchor* ``A`` is the stop point of the current segment — with ``m = 2`` the carried-over
+  waypoint at ``t + dt``; the designated waypoint ``W`` is reached at ``t + m·dt``;
+* the leader is predicted at ``t + m·dt`` with its (last seen) velocity, aged by the time since
+  it was seen (the prediction horizon is capped);
+* the pursuit target holds the follow distance on the line of sight from the anchor to the
+  predicted leader: ``W* = L̂ - d_f · (L̂ - A)/|L̂ - A|``;
+* the step ``W - A`` is clipped to a reachable disc (``max_step``, a fraction of ``v_max·dt``:
+  the segment from ``A`` to ``W`` lasts ``dt`` and must end at rest, so its peak speed is well
+  above its mean) and its turn from the current direction of motion is limited when moving fast
+  (curvature ``c_max`` and turn-rate limits);
+* obstacles: lidar returns become points; a step whose swept disc (robot radius + margin) comes
+  closer to any point is rotated about ``A`` to the nearest clear direction, else shortened.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from agents.base import BaseDesignator, register, validate_action
+
+__all__ = [
+    "FeasibleSearchDesignator",
+    "PursuitDesignator",
+    "PursuitParams",
+    "RandomDesignator",
+    "SearchParams",
+    "codec_of",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def codec_of(env: gym.Env) -> Any:
+    """The environment's observation codec (``env.unwrapped.codec``, else built from its config)."""
+    base = env.unwrapped
+    codec = getattr(base, "codec", None)
+    if codec is None:
+        from trajext_gym.envs.observation import ObservationCodec
+
+        config = getattr(base, "config", None)
+        if config is None:
+            raise ValueError(
+                f"{type(base).__name__} has neither .codec nor .config: not a TrajExt environment"
+            )
+        codec = ObservationCodec(config)
+    return codec
+
+
+# -- random ---------------------------------------------------------------------------------------
+
+
+class RandomDesignator(BaseDesignator):
+    """Uniform actions in the action space from its own seeded ``numpy.random.Generator``.
+
+    The stop component (if any) is drawn uniformly like the others (so about half the decisions
+    request NONE). ``reset(seed)`` reseeds; ``reset()`` keeps the stream going.
+    """
+
+    name = "random"
+    uses_env = False
+
+    def __init__(self, action_space: gym.spaces.Box, seed: int | None = None) -> None:
+        super().__init__(action_space)
+        if not (np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))):
+            raise ValueError("random designator needs a bounded action space")
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+
+    def act(self, obs: NDArray[np.floating], env: gym.Env | None = None) -> NDArray[np.float32]:
+        a = self.rng.uniform(self.action_space.low, self.action_space.high)
+        return a.astype(np.float32)
+
+
+@register("random")
+def _make_random(env: gym.Env, *, seed: int | None = None) -> RandomDesignator:
+    return RandomDesignator(env.action_space, seed=seed)  # type: ignore[arg-type]
+
+
+# -- pursuit --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PursuitParams:
+    """Tuning of :class:`PursuitDesignator` (lengths [m], angles [rad], speeds [m/s]).
+
+    Attributes:
+        standoff: extra distance beyond ``follow_distance`` held from the predicted leader [m].
+        offset_angle: behind the leader, the robot keeps this bearing off the leader's track, on
+            the side where it already is, so that a leader walking back along its own track
+            (reversal) passes beside the robot instead of into it: the robot is committed to its
+            anchor for Δt and cannot back away faster than the leader walks. When the robot finds
+            itself ahead of the leader it steps aside (bearing ±90°) rather than crossing.
+        max_step_frac: longest step ``|W - A|`` as a fraction of ``v_max·dt``.
+        back_step_frac: longest backward step (reversing along the line of motion), same unit.
+        max_turn: largest turn of the step from the direction of motion while moving [rad].
+        turn_len_per_speed: a turning step must be at least ``this · speed · turn/max_turn``
+            long [s] (the curvature and turn-rate limits forbid short sharp turns at speed).
+        rest_speed: below this junction speed every direction is reachable [m/s].
+        horizon_cap: cap on the leader prediction horizon, in units of ``m·dt``.
+        margin: extra clearance beyond the robot radius kept from lidar returns [m].
+        n_dirs: directions tried on each side when the step is blocked.
+    """
+
+    standoff: float = 0.4
+    offset_angle: float = 0.6
+    max_step_frac: float = 0.7
+    back_step_frac: float = 0.55
+    max_turn: float = 0.6
+    turn_len_per_speed: float = 1.2
+    rest_speed: float = 0.04
+    horizon_cap: float = 2.0
+    margin: float = 0.1
+    n_dirs: int = 12
+
+    def __post_init__(self) -> None:
+        for name in ("max_step_frac", "back_step_frac", "horizon_cap", "max_turn", "n_dirs"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"PursuitParams.{name} must be > 0, got {getattr(self, name)}")
+        for name in ("standoff", "offset_angle", "turn_len_per_speed", "rest_speed", "margin"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"PursuitParams.{name} must be >= 0, got {getattr(self, name)}")
+
+
+def _segment_clearance(a: FloatArray, b: FloatArray, points: FloatArray) -> FloatArray:
+    """Min distance from each segment ``a→b[k]`` to the points ``(P, 2)``; ``b`` is ``(K, 2)``."""
+    if points.shape[0] == 0:
+        return np.full(b.shape[0], np.inf)
+    d = b - a  # (K, 2)
+    rel = points[None, :, :] - a  # (1, P, 2)
+    dd = np.einsum("kj,kj->k", d, d)
+    u = np.einsum("kpj,kj->kp", np.broadcast_to(rel, (b.shape[0], *points.shape)), d)
+    u = np.clip(u / np.maximum(dd, 1e-12)[:, None], 0.0, 1.0)
+    closest = a + u[..., None] * d[:, None, :]
+    return np.min(np.linalg.norm(points[None, :, :] - closest, axis=-1), axis=1)
+
+
+class PursuitDesignator(BaseDesignator):
+    """Geometric leader pursuit from the observation alone (see the module docstring).
+
+    Args:
+        env: a ``TrajExt/*`` environment (its codec and config are read once).
+        params: tuning; the defaults were tuned on ``TrajExt/LeaderFollow-v0`` (see the report).
+    """
+
+    name = "pursuit"
+    uses_env = False
+
+    def __init__(self, env: gym.Env, params: PursuitParams | None = None) -> None:
+        super().__init__(env.action_space)
+        self.codec = codec_of(env)
+        self.config = self.codec.config
+        self.params = params or PursuitParams()
+        c = self.config
+        self.scene = c.world_config
+        self.max_step = self.params.max_step_frac * c.v_max * c.dt
+        self.clearance = self.scene.robot_radius + self.params.margin
+        n = self.scene.lidar_rays
+        ang = 2.0 * np.pi * np.arange(n) / n
+        self._ray_dirs = np.stack((np.cos(ang), np.sin(ang)), axis=1)
+        self._stop = False if c.stop_action else None
+
+    # ---- geometry, all in the robot frame [m] ----
+    def decode(self, obs: NDArray[np.floating]) -> dict[str, FloatArray]:
+        """The observation in SI units (``ObservationCodec.decode``)."""
+        return self.codec.decode(obs)
+
+    def obstacle_points(self, d: dict[str, FloatArray]) -> FloatArray:
+        """Lidar returns shorter than the max range as robot-frame points ``(P, 2)``."""
+        r = d["lidar"]
+        hit = r < self.scene.lidar_range * (1.0 - 1e-6)
+        return r[hit, None] * self._ray_dirs[hit]
+
+    def predicted_leader(self, d: dict[str, FloatArray]) -> FloatArray:
+        """Leader position predicted at the designated waypoint's time ``t + m·dt``."""
+        c = self.config
+        horizon = c.m * c.dt
+        age = float(d["leader_age"][0])
+        h = min(horizon + age, self.params.horizon_cap * horizon)
+        return d["leader_position"] + d["leader_velocity"] * h
+
+    def pursuit_target(self, d: dict[str, FloatArray]) -> FloatArray:
+        """``W*``: the desired distance from the predicted leader, behind it and off its track."""
+        anchor = d["anchor"]
+        lead = self.predicted_leader(d)
+        dist = self.config.follow_distance + self.params.standoff
+        vel = d["leader_velocity"]
+        speed = float(np.linalg.norm(vel))
+        if speed > 0.05:
+            track = vel / speed
+        else:
+            los = lead - anchor
+            n = float(np.linalg.norm(los))
+            if n < 1e-9:
+                return anchor.copy()
+            track = los / n
+        # bearing of the anchor seen from the predicted leader, relative to its track
+        rel = anchor - lead
+        bearing = float(np.arctan2(track[0] * rel[1] - track[1] * rel[0], track @ rel))
+        side = 1.0 if bearing >= 0.0 else -1.0
+        if abs(bearing) >= np.pi / 2:
+            # behind the leader: sit off its track, so a reversal passes beside the robot
+            want = side * (np.pi - self.params.offset_angle)
+        else:
+            # ahead of it (it turned back towards the robot): step aside, never cross its path
+            want = side * np.pi / 2
+        c, s = np.cos(want), np.sin(want)
+        u = np.array((c * track[0] - s * track[1], s * track[0] + c * track[1]))
+        return lead + dist * u
+
+    def shape_step(self, d: dict[str, FloatArray], target: FloatArray) -> FloatArray:
+        """Clip ``target - anchor`` to the reachable region measured for the restrictions.
+
+        At rest: a disc of radius ``max_step``. Moving: a forward wedge of half-angle
+        ``max_turn`` (a turning step also has a minimum length, growing with speed) plus a
+        narrow backward cone (reversing along the line of motion, shorter).
+        """
+        p = self.params
+        anchor = d["anchor"]
+        step = target - anchor
+        length = float(np.linalg.norm(step))
+        if length < 1e-9:
+            return anchor.copy()
+        c = self.config
+        speed = float(np.linalg.norm(d["velocity"]))
+        motion = anchor if float(np.linalg.norm(anchor)) > 1e-6 else d["velocity"]
+        if speed < p.rest_speed or float(np.linalg.norm(motion)) < 1e-9:
+            return anchor + step * min(1.0, self.max_step / length)
+        heading = float(np.arctan2(motion[1], motion[0]))
+        turn = float(np.angle(np.exp(1j * (np.arctan2(step[1], step[0]) - heading))))
+        back_cone = 0.25
+        if abs(turn) > np.pi - back_cone:
+            # reverse straight back along the line of motion
+            a = heading + np.pi
+            length = min(length, p.back_step_frac * c.v_max * c.dt)
+        else:
+            a = heading + float(np.clip(turn, -p.max_turn, p.max_turn))
+            length = min(length, self.max_step)
+            bend = min(abs(turn), p.max_turn) / p.max_turn
+            length = max(length, min(p.turn_len_per_speed * speed * bend, self.max_step))
+            if abs(turn) > np.pi / 2:
+                # target behind but off the line: slow down to turn from (nearly) rest later
+                length = min(length, 0.1 * c.v_max * c.dt)
+                a = heading
+        return anchor + length * np.array((np.cos(a), np.sin(a)))
+
+    def avoid(self, d: dict[str, FloatArray], target: FloatArray) -> FloatArray:
+        """Rotate (then shorten) the step about the anchor until its swept disc is clear."""
+        points = self.obstacle_points(d)
+        anchor = d["anchor"]
+        step = target - anchor
+        length = float(np.linalg.norm(step))
+        if points.shape[0] == 0 or length < 1e-9:
+            return target
+        # never demand more clearance than the anchor already has (near a wall every step
+        # would otherwise be "blocked"; the environment's sweep still guards real contact)
+        here = float(np.min(np.linalg.norm(points - anchor, axis=1)))
+        need = min(self.clearance, here - 1e-3)
+        base = np.arctan2(step[1], step[0])
+        n = self.params.n_dirs
+        offsets = np.concatenate(([0.0], np.repeat(np.arange(1, n + 1), 2) * np.tile([1, -1], n)))
+        offsets = offsets * (np.pi / 2) / n
+        for scale in (1.0, 0.6, 0.3):
+            ang = base + offsets
+            ends = anchor + scale * length * np.stack((np.cos(ang), np.sin(ang)), axis=1)
+            clear = _segment_clearance(anchor, ends, points) >= need
+            if np.any(clear):
+                return ends[int(np.argmax(clear))]
+        return anchor.copy()
+
+    def designate(self, d: dict[str, FloatArray]) -> FloatArray:
+        """The robot-frame waypoint pursuit designates for decoded observation ``d``."""
+        return self.avoid(d, self.shape_step(d, self.pursuit_target(d)))
+
+    def act(self, obs: NDArray[np.floating], env: gym.Env | None = None) -> NDArray[np.float32]:
+        d = self.decode(obs)
+        action = self.codec.target_to_action(obs, self.designate(d), stop=self._stop)
+        return validate_action(action, self.action_space)
+
+
+@register("pursuit")
+def _make_pursuit(
+    env: gym.Env, *, seed: int | None = None, params: PursuitParams | None = None
+) -> PursuitDesignator:
+    return PursuitDesignator(env, params)
+
+
+# -- feasible search ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SearchParams:
+    """Tuning of :class:`FeasibleSearchDesignator`.
+
+    Attributes:
+        budget: candidates checked per decision (one batched ``check_waypoints`` call) — the
+            deterministic stand-in for the paper's wall-clock retry budget Δτ ≤ Δt.
+        n_angles: directions of the polar candidate grid around the anchor.
+        radii: step lengths of the grid, in units of ``v_max·dt`` (the hold point, step 0, is
+            always a candidate too).
+        clearance_weight: ranking penalty per metre of lidar clearance missing [m/m].
+        turn_weight: ranking penalty per radian of deviation of the step from the line of motion
+            (forwards or straight back), times the junction speed / v_max [m/rad].
+        rank_shaped: rank by distance to pursuit's shaped waypoint (True) rather than to the raw
+            target ``W*`` (False).
+        margin_weight: among accepted candidates, penalty per unit of ``max_curvature/c_max``
+            [m]: keeps curvature margin for the next extension.
+        min_moving_step: while moving, candidates with a shorter step are ranked last [m] (a
+            near-hold makes the robot overshoot its anchor and come back: a cusp after which no
+            extension passes the turn-rate limit).
+        stop_to_turn: with ``stop_action=True`` only, stop voluntarily when the best accepted
+            candidate misses ``W*`` by more than ``max(|W* - A|, 0.3 m)``.
+        idle_speed: the leader counts as standing below this speed [m/s] ...
+        idle_tolerance: ... and the robot as in place when its stop point is within this
+            distance of the pursuit target [m]; then it stops voluntarily.
+    """
+
+    budget: int = 64
+    n_angles: int = 36
+    radii: tuple[float, ...] = (0.06, 0.19, 0.38, 0.56, 0.75)
+    clearance_weight: float = 2.0
+    turn_weight: float = 0.0
+    rank_shaped: bool = False
+    margin_weight: float = 0.0
+    min_moving_step: float = 0.0
+    stop_to_turn: bool = True
+    idle_speed: float = 0.02
+    idle_tolerance: float = 0.25
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.budget, int) or self.budget < 1:
+            raise ValueError(f"SearchParams.budget must be an int >= 1, got {self.budget!r}")
+        if not isinstance(self.n_angles, int) or self.n_angles < 1:
+            raise ValueError(f"SearchParams.n_angles must be an int >= 1, got {self.n_angles!r}")
+        if not self.radii or any(r <= 0 for r in self.radii):
+            raise ValueError(f"SearchParams.radii must be positive, got {self.radii!r}")
+        for name in ("idle_speed", "idle_tolerance"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"SearchParams.{name} must be > 0, got {getattr(self, name)}")
+        if self.clearance_weight < 0 or self.turn_weight < 0:
+            raise ValueError("SearchParams.clearance_weight and turn_weight must be >= 0")
+
+
+class FeasibleSearchDesignator(PursuitDesignator):
+    """The paper's DesignateWaypoint retry loop, batched: rank, check, take the best accepted.
+
+    Each decision ranks a fixed polar grid of candidate waypoints around the anchor (directions
+    every ``360/n_angles`` degrees × step lengths ``radii``, plus the hold point) by distance to
+    the pursuit target ``W*`` (plus a lidar-clearance penalty), checks the ``budget`` best in one
+    ``env.unwrapped.check_waypoints`` call, and designates the best-ranked accepted one. The
+    pursuit waypoint itself is always candidate 0. It stops voluntarily (NONE) when no candidate
+    qualifies, or when the leader stands still and the robot already holds the follow distance —
+    with the stop-capable action (``stop_action=True``) as the stop component; without it as the
+    "hold" waypoint (zero action: stop where the current segment stops) if that one is accepted,
+    else the best-ranked candidate (which the environment will reject, i.e. Algorithm 1's STOP).
+
+    After each :meth:`act`, ``last_actions``, ``last_ok`` and ``last_choice`` (index, or -1 for a
+    stop) describe the decision (for tests and plots).
+    """
+
+    name = "feasible_search"
+    uses_env = True
+
+    def __init__(
+        self,
+        env: gym.Env,
+        params: SearchParams | None = None,
+        pursuit: PursuitParams | None = None,
+    ) -> None:
+        super().__init__(env, pursuit)
+        self.search = params or SearchParams()
+        c = self.config
+        ang = 2.0 * np.pi * np.arange(self.search.n_angles) / self.search.n_angles
+        radii = np.asarray(self.search.radii) * c.v_max * c.dt
+        dirs = np.stack((np.cos(ang), np.sin(ang)), axis=1)
+        grid = (radii[:, None, None] * dirs[None, :, :]).reshape(-1, 2)
+        self._grid = np.concatenate((np.zeros((1, 2)), grid), axis=0)
+        self.last_actions: NDArray[np.float32] = np.zeros(
+            (0, self.action_space.shape[0]), np.float32
+        )
+        self.last_ok: NDArray[np.bool_] = np.zeros(0, dtype=bool)
+        self.last_choice: int = -1
+
+    def candidates(self, d: dict[str, FloatArray]) -> tuple[FloatArray, FloatArray]:
+        """The ``budget`` best-ranked robot-frame waypoints ``(K, 2)``, best first, and their
+        ranking costs ``(K,)`` [m] (pursuit's own waypoint first, at cost 0)."""
+        anchor = d["anchor"]
+        goal = self.pursuit_target(d)
+        first = self.designate(d)
+        pts = anchor + self._grid
+        cost = np.linalg.norm(pts - (first if self.search.rank_shaped else goal), axis=1)
+        obstacles = self.obstacle_points(d)
+        if obstacles.shape[0] and self.search.clearance_weight > 0:
+            clear = _segment_clearance(anchor, pts, obstacles)
+            cost = cost + self.search.clearance_weight * np.maximum(self.clearance - clear, 0.0)
+        speed = float(np.linalg.norm(d["velocity"])) / self.config.v_max
+        motion = anchor if float(np.linalg.norm(anchor)) > 1e-6 else d["velocity"]
+        if speed > 0 and float(np.linalg.norm(motion)) > 1e-9 and self.search.turn_weight > 0:
+            # moving: prefer smooth continuations (sharp turns and off-line reversals leave the
+            # robot in states where the next candidates all break the turn-rate limit)
+            step = self._grid
+            heading = np.arctan2(motion[1], motion[0])
+            turn = np.abs(np.angle(np.exp(1j * (np.arctan2(step[:, 1], step[:, 0]) - heading))))
+            turn = np.where(np.linalg.norm(step, axis=1) > 1e-9, turn, 0.0)
+            cost = cost + self.search.turn_weight * speed * np.minimum(turn, np.pi - turn)
+        if speed * self.config.v_max > self.params.rest_speed and self.search.min_moving_step > 0:
+            short = np.linalg.norm(self._grid, axis=1) < self.search.min_moving_step
+            cost = cost + 100.0 * short
+        k = min(self.search.budget - 1, pts.shape[0])
+        best = np.argpartition(cost, k - 1)[:k] if k > 0 else np.zeros(0, dtype=int)
+        best = best[np.lexsort((best, cost[best]))]
+        targets = np.concatenate((first[None, :], pts[best]), axis=0)
+        return targets, np.concatenate(([0.0], cost[best]))
+
+    def _actions(
+        self, obs: NDArray[np.floating], targets: FloatArray, stop: bool
+    ) -> NDArray[np.float32]:
+        s = stop if self.config.stop_action else None
+        return np.stack([self.codec.target_to_action(obs, t, stop=s) for t in targets])
+
+    def act(self, obs: NDArray[np.floating], env: gym.Env | None = None) -> NDArray[np.float32]:
+        base: Any = self._require_env(env).unwrapped
+        d = self.decode(obs)
+        targets, cost = self.candidates(d)
+        actions = self._actions(obs, targets, stop=False)
+        goal = self.pursuit_target(d)
+        leader_speed = float(np.linalg.norm(d["leader_velocity"]))
+        idle = (
+            leader_speed < self.search.idle_speed
+            and float(d["leader_visible"][0]) > 0.5
+            and float(np.linalg.norm(d["anchor"] - goal)) < self.search.idle_tolerance
+        )
+        if idle:
+            hold = self._hold(obs, d, base)
+            if hold is not None:
+                return hold
+        result = base.check_waypoints(actions)
+        ok = np.asarray(result.ok, dtype=bool)
+        self.last_actions, self.last_ok = actions, ok
+        if self.config.stop_action and self.search.stop_to_turn and np.any(ok):
+            # with a NONE available: when the best accepted waypoint misses the target by more
+            # than the target's own step, stopping (then restarting from rest, where every
+            # direction is reachable) serves better than a long detour
+            best = int(np.argmin(np.where(ok, cost, np.inf)))
+            miss = float(np.linalg.norm(targets[best] - goal))
+            if miss > max(float(np.linalg.norm(goal - d["anchor"])), 0.3):
+                self.last_choice = -1
+                return self._actions(obs, d["anchor"][None, :], stop=True)[0]
+        if np.any(ok):
+            # among the accepted, the best rank plus a preference for curvature margin
+            score = cost + self.search.margin_weight * np.asarray(result.max_curvature) / (
+                self.config.c_max
+            )
+            self.last_choice = int(np.argmin(np.where(ok, score, np.inf)))
+            return validate_action(actions[self.last_choice], self.action_space)
+        self.last_choice = -1
+        if self.config.stop_action:
+            return self._actions(obs, d["anchor"][None, :], stop=True)[0]
+        hold = self._hold(obs, d, base)
+        return hold if hold is not None else validate_action(actions[0], self.action_space)
+
+    def _hold(
+        self, obs: NDArray[np.floating], d: dict[str, FloatArray], base: Any
+    ) -> NDArray[np.float32] | None:
+        """Voluntary stop: NONE with the stop component, else the anchor waypoint if accepted."""
+        if self.config.stop_action:
+            self.last_choice = -1
+            return self._actions(obs, d["anchor"][None, :], stop=True)[0]
+        hold = self._actions(obs, d["anchor"][None, :], stop=False)
+        if bool(base.check_waypoint(hold[0]).ok):
+            self.last_choice = -1
+            return hold[0]
+        return None
+
+
+@register("feasible_search")
+def _make_search(
+    env: gym.Env,
+    *,
+    seed: int | None = None,
+    params: SearchParams | None = None,
+    pursuit: PursuitParams | None = None,
+) -> FeasibleSearchDesignator:
+    return FeasibleSearchDesignator(env, params, pursuit)

@@ -1,0 +1,403 @@
+"""Benchmark waypoint designators on the same seeded episodes: heuristics vs a learned policy.
+
+Example::
+
+    python evaluate.py --env TrajExt/LeaderFollow-v0 TrajExt/LeaderFollowOpen-v0 --episodes 50 \\
+        --model runs/ppo/model.zip --json docs/results/benchmark.json --plots docs/results
+
+Every designator (default ``random pursuit feasible_search``, plus ``ppo`` when ``--model`` is
+given) plays the same ``--episodes`` episodes of each ``--env``: episode ``i`` is reset with seed
+``10**6 + seed·10**4 + i`` (``agents.cli.eval_seed``: disjoint from the training seeds
+``seed + rank`` and the training EvalCallback's ``5·10^5 + seed·10^3``), and stochastic designators
+are reseeded with the same number, so a run is repeatable.
+
+Per-episode quantities (then averaged over episodes; ``ci95`` gives a 95% confidence interval of
+the mean for each: Student-t, Wilson score for the three rates):
+
+* ``return`` — sum of rewards; ``success`` — ``is_success`` in the final ``info``;
+* ``collision`` — any step with ``info["collision"]``; ``lost`` — the episode ended with
+  ``info["leader_lost"]``;
+* ``restriction_failures`` — steps with ``info["restriction_failed"]`` (rejected waypoints);
+* ``stops`` — number of times the robot came to rest (rising edges of ``info["stopped"]``);
+* ``distance_error`` — mean over steps of ``|info["distance_to_leader"] - follow_distance|`` [m];
+* ``decision_ms`` — mean wall-clock time of one designator call [ms] (not repeatable).
+
+``--json FILE``: one env → one object ``{"env_id", "episodes", "seed", "env_kwargs", "model",
+"designators": {NAME: {metrics...}}}``; several envs → a JSON list of such objects, in ``--env``
+order. ``--plots DIR``: ``<slug>_metrics.png`` (bars with 95% CIs), ``<slug>_episodes.png`` (episode
+0 of every designator over the map) and ``<slug>_profiles.png`` (speed and curvature against the
+limits), ``<slug>`` being the env id without ``TrajExt/`` and ``-v0``.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.cli import check_env_id, eval_seed, parse_args, run_main
+from agents.plots import EpisodeTrace
+
+DEFAULT_DESIGNATORS = ("random", "pursuit", "feasible_search")
+PER_EPISODE = (
+    "return",
+    "length",
+    "success",
+    "collision",
+    "lost",
+    "restriction_failures",
+    "stops",
+    "distance_error",
+    "decision_ms",
+)
+"""Per-episode quantities; aggregated as below."""
+METRIC_OF = {
+    "return": "mean_return",
+    "length": "mean_length",
+    "success": "success_rate",
+    "collision": "collision_rate",
+    "lost": "lost_rate",
+    "restriction_failures": "restriction_failures_per_episode",
+    "stops": "stops_per_episode",
+    "distance_error": "mean_distance_error",
+    "decision_ms": "mean_decision_ms",
+}
+
+
+@dataclass
+class EvalArgs:
+    """Command-line arguments of ``evaluate.py`` (one typed object; help per field)."""
+
+    env: list[str] = field(
+        default_factory=lambda: ["TrajExt/LeaderFollow-v0"],
+        metadata={"help": "one or more registered env ids"},
+    )
+    episodes: int = field(default=50, metadata={"help": "episodes per designator and env"})
+    seed: int = field(default=0, metadata={"help": "run seed (episode i: 10**6 + seed*10**4 + i)"})
+    model: str | None = field(
+        default=None, metadata={"help": "train.py model .zip: adds the 'ppo' designator"}
+    )
+    designators: list[str] | None = field(
+        default=None,
+        metadata={"help": "designator names (default: random pursuit feasible_search [+ ppo])"},
+    )
+    env_kwargs: str | None = field(
+        default=None, metadata={"help": "JSON object of gymnasium.make kwargs for every env"}
+    )
+    json: str | None = field(default=None, metadata={"help": "write the metrics JSON here"})
+    plots: str | None = field(default=None, metadata={"help": "write PNG figures to this dir"})
+    progress_bar: bool = field(default=True, metadata={"help": "show a progress bar"})
+
+    def __post_init__(self) -> None:
+        if self.episodes <= 0:
+            raise ValueError(f"--episodes must be > 0, got {self.episodes}")
+        if self.episodes > 10**4:
+            raise ValueError(f"--episodes must be <= 10**4, got {self.episodes}")
+        if self.seed < 0:
+            raise ValueError(f"--seed must be >= 0, got {self.seed}")
+        if self.model is not None and not Path(self.model).is_file():
+            raise ValueError(f"--model file not found: {self.model}")
+        if self.designators is None:
+            self.designators = [*DEFAULT_DESIGNATORS, *(["ppo"] if self.model else [])]
+        if "ppo" in self.designators and self.model is None:
+            raise ValueError("designator 'ppo' needs --model")
+        if len(set(self.designators)) != len(self.designators):
+            raise ValueError(f"--designators has duplicates: {self.designators}")
+
+    def parsed_env_kwargs(self) -> dict[str, Any]:
+        """``--env-kwargs`` as a dict (``ValueError`` if it is not a JSON object)."""
+        if self.env_kwargs is None:
+            return {}
+        try:
+            value = json.loads(self.env_kwargs)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"--env-kwargs is not valid JSON: {exc}") from None
+        if not isinstance(value, dict):
+            raise ValueError("--env-kwargs must be a JSON object")
+        return value
+
+
+# -- statistics -----------------------------------------------------------------------------------
+
+
+def _t_cdf(x: float, df: int) -> float:
+    """Student-t CDF at ``x >= 0`` by Simpson integration of the density (4001 nodes)."""
+    c = math.exp(math.lgamma((df + 1) / 2) - math.lgamma(df / 2)) / math.sqrt(df * math.pi)
+    u = np.linspace(0.0, x, 4001)
+    pdf = c * (1.0 + u * u / df) ** (-(df + 1) / 2)
+    h = x / 4000
+    simpson = h / 3 * (pdf[0] + pdf[-1] + 4 * pdf[1:-1:2].sum() + 2 * pdf[2:-1:2].sum())
+    return 0.5 + float(simpson)
+
+
+_Z975 = 1.959963984540054
+"""0.975 quantile of the standard normal."""
+
+
+@functools.lru_cache(maxsize=256)
+def t_quantile_975(df: int) -> float:
+    """The 0.975 quantile of Student's t with ``df`` degrees of freedom (scipy-free).
+
+    Exact for df 1 and 2; otherwise bisection on the numerically integrated CDF (|error| < 1e-6).
+    """
+    if df < 1:
+        raise ValueError(f"df must be >= 1, got {df}")
+    if df == 1:
+        return math.tan(math.pi * 0.475)
+    if df == 2:
+        return 0.95 / math.sqrt(2 * 0.975 * 0.025)
+    lo, hi = 1.9, 4.5
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _t_cdf(mid, df) < 0.975 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def mean_ci95(values: Sequence[float]) -> tuple[float, float, float, float]:
+    """``(mean, std, ci_low, ci_high)``: sample std (ddof=1) and the t-interval of the mean.
+
+    With one value the interval degenerates to the value itself.
+    """
+    x = np.asarray(values, dtype=np.float64)
+    mean = float(np.mean(x))
+    if x.size < 2:
+        return mean, 0.0, mean, mean
+    std = float(np.std(x, ddof=1))
+    half = t_quantile_975(x.size - 1) * std / math.sqrt(x.size)
+    return mean, std, mean - half, mean + half
+
+
+def wilson_ci95(successes: float, n: int) -> tuple[float, float]:
+    """Wilson score 95% interval of a binomial proportion (stays inside [0, 1])."""
+    if n <= 0:
+        raise ValueError(f"n must be > 0, got {n}")
+    z = _Z975
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+RATES = frozenset({"success", "collision", "lost"})
+"""Per-episode indicators: their CI is Wilson's; other non-negative counts clip the CI at 0."""
+NON_NEGATIVE = frozenset(
+    {"length", "restriction_failures", "stops", "distance_error", "decision_ms"}
+)
+
+
+def aggregate(per_episode: dict[str, list[float]]) -> dict[str, Any]:
+    """Metrics of one designator from its per-episode quantities (keys :data:`PER_EPISODE`).
+
+    ``ci95`` holds a 95% interval per metric: Student-t for means (clipped at 0 for
+    non-negative quantities), Wilson for the rates.
+    """
+    metrics: dict[str, Any] = {}
+    ci: dict[str, list[float]] = {}
+    for key in PER_EPISODE:
+        mean, std, lo, hi = mean_ci95(per_episode[key])
+        if key in RATES:
+            lo, hi = wilson_ci95(sum(per_episode[key]), len(per_episode[key]))
+        elif key in NON_NEGATIVE:
+            lo = max(lo, 0.0)
+        lo, hi = min(lo, mean), max(hi, mean)  # guard against rounding at p = 0 or 1
+        metrics[METRIC_OF[key]] = mean
+        ci[METRIC_OF[key]] = [lo, hi]
+        if key == "return":
+            metrics["std_return"] = std
+            metrics["ci95_return"] = [lo, hi]
+    metrics["ci95"] = ci
+    metrics["returns"] = [float(v) for v in per_episode["return"]]
+    return metrics
+
+
+# -- episodes -------------------------------------------------------------------------------------
+
+
+def _follow_distance(env: Any) -> float:
+    config = getattr(env.unwrapped, "config", None)
+    if config is None or not hasattr(config, "follow_distance"):
+        raise ValueError(f"{env.spec.id if env.spec else env}: not a TrajExt leader-follow env")
+    return float(config.follow_distance)
+
+
+def run_episode(
+    env: Any, designator: Any, seed: int, trace: EpisodeTrace | None = None
+) -> dict[str, float]:
+    """Play one episode reset with ``seed``; return its per-episode quantities.
+
+    Args:
+        env: the environment (``gymnasium.make`` result).
+        designator: a :class:`agents.base.Designator`; reseeded with ``seed``.
+        seed: reset seed of the episode.
+        trace: when given, filled with the robot/leader path and the designated waypoints
+            (read from ``env.unwrapped`` for plotting only; the designator never sees it).
+    """
+    from agents import plots
+
+    follow = _follow_distance(env)
+    obs, info = env.reset(seed=seed)
+    designator.reset(seed=seed)
+    if trace is not None:
+        plots.start_trace(env, trace)
+    total, steps, failures, stops, collision = 0.0, 0, 0, 0, False
+    err_sum, decision_s, was_stopped, success, lost = 0.0, 0.0, False, False, False
+    while True:
+        t0 = time.perf_counter()
+        action = designator(obs, env)
+        decision_s += time.perf_counter() - t0
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += float(reward)
+        steps += 1
+        failures += int(bool(info["restriction_failed"]))
+        stopped = bool(info["stopped"])
+        stops += int(stopped and not was_stopped)
+        was_stopped = stopped
+        collision = collision or bool(info["collision"])
+        err_sum += abs(float(info["distance_to_leader"]) - follow)
+        if trace is not None:
+            key = "rejected" if info["restriction_failed"] else "accepted"
+            getattr(trace, key).append([float(v) for v in info["waypoint"]])
+            plots.record_step(env, trace, info)
+        if terminated or truncated:
+            success = bool(info["is_success"])
+            lost = bool(info["leader_lost"])
+            break
+    if trace is not None:
+        plots.finish_trace(env, trace)
+    return {
+        "return": total,
+        "length": float(steps),
+        "success": float(success),
+        "collision": float(collision),
+        "lost": float(lost),
+        "restriction_failures": float(failures),
+        "stops": float(stops),
+        "distance_error": err_sum / steps,
+        "decision_ms": 1e3 * decision_s / steps,
+    }
+
+
+def evaluate_env(
+    env_id: str, args: EvalArgs, progress: Any = None, task: Any = None
+) -> tuple[dict[str, Any], dict[str, EpisodeTrace], Any]:
+    """Evaluate every designator of ``args`` on ``env_id``; returns (result, traces, env)."""
+    import gymnasium as gym
+
+    from agents import make_designator
+
+    env_kwargs = args.parsed_env_kwargs()
+    env = gym.make(env_id, **env_kwargs)
+    result: dict[str, Any] = {
+        "env_id": env_id,
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "env_kwargs": env_kwargs,
+        "model": args.model,
+        "designators": {},
+    }
+    traces: dict[str, EpisodeTrace] = {}
+    assert args.designators is not None
+    for name in args.designators:
+        extra: dict[str, Any] = {"model_path": args.model} if name == "ppo" else {}
+        designator = make_designator(name, env, seed=eval_seed(args.seed, 0), **extra)
+        per: dict[str, list[float]] = {k: [] for k in PER_EPISODE}
+        for i in range(args.episodes):
+            trace = EpisodeTrace() if (i == 0 and args.plots) else None
+            row = run_episode(env, designator, eval_seed(args.seed, i), trace)
+            for k, v in row.items():
+                per[k].append(v)
+            if trace is not None:
+                traces[name] = trace
+            if progress is not None:
+                progress.advance(task)
+        result["designators"][name] = aggregate(per)
+    return result, traces, env
+
+
+def print_table(result: dict[str, Any]) -> None:
+    """A rich table of one env's metrics (mean ± 95% CI half-width for the return)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(
+        title=f"{result['env_id']} — {result['episodes']} episodes, seed {result['seed']}"
+    )
+    for col in (
+        "designator",
+        "return (95% CI)",
+        "success",
+        "collision",
+        "lost",
+        "rejections/ep",
+        "stops/ep",
+        "dist. err [m]",
+        "ms/decision",
+    ):
+        table.add_column(col, justify="right" if col != "designator" else "left")
+    for name, m in result["designators"].items():
+        lo, hi = m["ci95_return"]
+        table.add_row(
+            name,
+            f"{m['mean_return']:.1f} [{lo:.1f}, {hi:.1f}]",
+            f"{m['success_rate']:.2f}",
+            f"{m['collision_rate']:.2f}",
+            f"{m['lost_rate']:.2f}",
+            f"{m['restriction_failures_per_episode']:.2f}",
+            f"{m['stops_per_episode']:.2f}",
+            f"{m['mean_distance_error']:.2f}",
+            f"{m['mean_decision_ms']:.2f}",
+        )
+    console = Console() if sys.stdout.isatty() else Console(width=140)
+    console.print(table)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """CLI entry point (see the module docstring)."""
+    from rich.progress import Progress
+
+    args = parse_args(EvalArgs, __doc__.splitlines()[0], argv)
+    from agents import REGISTRY
+
+    assert args.designators is not None
+    unknown = [d for d in args.designators if d not in REGISTRY]
+    if unknown:
+        raise ValueError(f"unknown designator(s) {unknown}; known: {sorted(REGISTRY)}")
+    for env_id in args.env:
+        check_env_id(env_id)
+    args.parsed_env_kwargs()
+    results: list[dict[str, Any]] = []
+    total = len(args.env) * len(args.designators) * args.episodes
+    with Progress(disable=not args.progress_bar, transient=True) as progress:
+        task = progress.add_task("episodes", total=total)
+        for env_id in args.env:
+            result, traces, env = evaluate_env(env_id, args, progress, task)
+            results.append(result)
+            if args.json:  # rewritten after every env: a later failure loses nothing
+                _write_json(Path(args.json), results, len(args.env))
+            if args.plots:
+                from agents import plots
+
+                plots.write_all(Path(args.plots), result, traces, env)
+            env.close()
+    for result in results:
+        print_table(result)
+    return 0
+
+
+def _write_json(path: Path, results: list[dict[str, Any]], n_envs: int) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload: Any = results[0] if n_envs == 1 else results
+    path.write_text(json.dumps(payload, indent=2))
+
+
+if __name__ == "__main__":
+    sys.exit(run_main(main))

@@ -1,0 +1,242 @@
+"""Subprocess smoke tests of train.py and evaluate.py (tiny budgets)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV_ID = "TrajExt/LeaderFollow-v0"
+TINY = """
+default:
+  n_timesteps: 256
+  n_envs: 2
+  n_steps: 64
+  batch_size: 64
+  n_epochs: 1
+  normalize: true
+  eval_freq: 128
+  eval_episodes: 1
+  checkpoint_freq: 128
+  policy_kwargs: {net_arch: [16], activation_fn: tanh}
+"""
+METRICS = (
+    "mean_return",
+    "std_return",
+    "ci95_return",
+    "success_rate",
+    "collision_rate",
+    "restriction_failures_per_episode",
+    "stops_per_episode",
+    "mean_distance_error",
+    "mean_decision_ms",
+)
+
+
+def run(script: str, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, str(ROOT / script), *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    tmp = tmp_path_factory.mktemp("train")
+    (tmp / "tiny.yml").write_text(TINY)
+    out = tmp / "run"
+    proc = run(
+        "train.py",
+        "--env",
+        ENV_ID,
+        "--hyperparams",
+        str(tmp / "tiny.yml"),
+        "--seed",
+        "1",
+        "--out",
+        str(out),
+        "--no-progress-bar",
+    )
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def test_train_writes_a_loadable_model(trained: Path) -> None:
+    from stable_baselines3 import PPO
+
+    model = PPO.load(trained / "model.zip", device="cpu")
+    assert model.num_timesteps >= 256
+    assert (trained / "vecnormalize.pkl").is_file()
+    assert (trained / "best" / "best_model.zip").is_file()
+    assert sorted(p.name for p in (trained / "checkpoints").glob("rl_model_*_steps.zip"))
+    config = (trained / "config.yml").read_text()
+    assert "n_steps: 64" in config and ENV_ID in config
+    assert (
+        json.loads((trained / "summary.json").read_text())["num_timesteps"] == model.num_timesteps
+    )
+
+
+def test_resume_continues_the_step_counter(trained: Path, tmp_path: Path) -> None:
+    import shutil
+
+    out = tmp_path / "resumed"
+    shutil.copytree(trained, out)
+    ckpts = sorted(
+        int(p.stem.split("_")[2]) for p in (out / "checkpoints").glob("rl_model_*_steps.zip")
+    )
+    last = ckpts[-1]
+    proc = run(
+        "train.py",
+        "--env",
+        ENV_ID,
+        "--out",
+        str(out),
+        "--resume",
+        "--timesteps",
+        "512",
+        "--no-progress-bar",
+    )
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["resumed_from"] == last
+    assert summary["num_timesteps"] >= 512
+    after = sorted(
+        int(p.stem.split("_")[2]) for p in (out / "checkpoints").glob("rl_model_*_steps.zip")
+    )
+    assert after[-1] > last and after[-1] >= 512
+
+
+def test_fresh_run_refuses_to_clobber_checkpoints(trained: Path) -> None:
+    proc = run("train.py", "--env", ENV_ID, "--out", str(trained), "--timesteps", "64")
+    assert proc.returncode != 0
+    assert "--resume or --overwrite" in proc.stderr
+
+
+def test_evaluate_writes_every_metric_and_repeats(trained: Path, tmp_path: Path) -> None:
+    args = [
+        "--env",
+        ENV_ID,
+        "--episodes",
+        "2",
+        "--seed",
+        "7",
+        "--model",
+        str(trained / "model.zip"),
+        "--no-progress-bar",
+    ]
+    first, second = tmp_path / "a.json", tmp_path / "b.json"
+    proc = run("evaluate.py", *args, "--json", str(first), "--plots", str(tmp_path / "plots"))
+    assert proc.returncode == 0, proc.stderr
+    assert run("evaluate.py", *args, "--json", str(second)).returncode == 0
+    a, b = json.loads(first.read_text()), json.loads(second.read_text())
+    assert a["env_id"] == ENV_ID and a["episodes"] == 2 and a["seed"] == 7
+    assert set(a["designators"]) == {"random", "pursuit", "feasible_search", "ppo"}
+    for name, metrics in a["designators"].items():
+        for key in METRICS:
+            assert key in metrics, (name, key)
+        metrics.pop("mean_decision_ms")
+        metrics["ci95"].pop("mean_decision_ms")
+        other = b["designators"][name]
+        other.pop("mean_decision_ms")
+        other["ci95"].pop("mean_decision_ms")
+        assert metrics == other, name
+    pngs = sorted(p.name for p in (tmp_path / "plots").glob("*.png"))
+    assert pngs == [
+        "LeaderFollow_episodes.png",
+        "LeaderFollow_metrics.png",
+        "LeaderFollow_profiles.png",
+    ]
+
+
+def test_evaluate_several_envs_writes_a_list(tmp_path: Path) -> None:
+    out = tmp_path / "multi.json"
+    proc = run(
+        "evaluate.py",
+        "--env",
+        ENV_ID,
+        "TrajExt/LeaderFollowOpen-v0",
+        "--episodes",
+        "1",
+        "--designators",
+        "pursuit",
+        "--json",
+        str(out),
+        "--no-progress-bar",
+    )
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    assert [d["env_id"] for d in data] == [ENV_ID, "TrajExt/LeaderFollowOpen-v0"]
+
+
+@pytest.mark.parametrize(
+    ("script", "args", "message"),
+    [
+        ("train.py", ["--env", "TrajExt/Nope-v0", "--timesteps", "64"], "unknown environment id"),
+        ("train.py", ["--timesteps", "0"], "--timesteps must be > 0"),
+        ("train.py", ["--timesteps", "-5"], "--timesteps must be > 0"),
+        ("train.py", ["--hyperparams", "no_such_preset"], "unknown hyperparameter preset"),
+        ("evaluate.py", ["--env", "TrajExt/Nope-v0"], "unknown environment id"),
+        ("evaluate.py", ["--model", "missing/model.zip"], "--model file not found"),
+        ("evaluate.py", ["--episodes", "0"], "--episodes must be > 0"),
+        ("evaluate.py", ["--designators", "oracle"], "unknown designator"),
+    ],
+)
+def test_bad_cli_input_exits_with_one_line(
+    script: str, args: list[str], message: str, tmp_path: Path
+) -> None:
+    out = ["--out", str(tmp_path / "run")] if script == "train.py" else []
+    proc = run(script, *args, *out)
+    assert proc.returncode != 0
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert message in lines[0]
+
+
+def test_train_with_subprocess_envs(tmp_path: Path) -> None:
+    (tmp_path / "tiny.yml").write_text(TINY.replace("eval_freq: 128", "eval_freq: 0"))
+    out = tmp_path / "sub"
+    proc = run(
+        "train.py",
+        "--hyperparams",
+        str(tmp_path / "tiny.yml"),
+        "--vec-env",
+        "subproc",
+        "--timesteps",
+        "128",
+        "--out",
+        str(out),
+        "--no-progress-bar",
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "model.zip").is_file() and (out / "vecnormalize.pkl").is_file()
+
+
+def test_hyperparams_merge_env_block_and_reject_unknown_keys(tmp_path: Path) -> None:
+    from train import preset_path, resolve_hyperparams
+
+    path = tmp_path / "hp.yml"
+    path.write_text(
+        "default:\n  n_steps: 64\n  env_kwargs: {dt: 2.0}\n  policy_kwargs: {net_arch: [8]}\n"
+        f"{ENV_ID}:\n  n_steps: 32\n  env_kwargs: {{m: 2}}\n"
+    )
+    hp = resolve_hyperparams(path, ENV_ID)
+    assert hp["n_steps"] == 32
+    assert hp["env_kwargs"] == {"dt": 2.0, "m": 2}
+    assert resolve_hyperparams(path, "TrajExt/LeaderFollowOpen-v0")["n_steps"] == 64
+    path.write_text("default:\n  n_stepz: 64\n")
+    with pytest.raises(ValueError, match=r"unknown hyperparameter key.*n_stepz"):
+        resolve_hyperparams(path, ENV_ID)
+    path.write_text("n_steps: 64\n")
+    with pytest.raises(ValueError, match="'default' block"):
+        resolve_hyperparams(path, ENV_ID)
+    for name in ("ppo", "ppo_plain", "demo"):  # the shipped presets resolve for every id
+        for env_id in (ENV_ID, "TrajExt/LeaderFollowOpen-v0", "TrajExt/LeaderFollowCluttered-v0"):
+            assert resolve_hyperparams(preset_path(name), env_id)["n_timesteps"] > 0
