@@ -137,9 +137,23 @@ def _waypoint(waypoint: ArrayLike, what: str = "waypoint") -> FloatArray:
     w = np.asarray(waypoint, dtype=np.float64)
     if w.shape != (2,):
         raise ValueError(f"{what} must have shape (2,), got {w.shape}")
-    if not np.all(np.isfinite(w)):
-        raise ValueError(f"{what} must be finite, got {w.tolist()}")
+    x, y = w.tolist()
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f"{what} must be finite, got {[x, y]}")
     return w
+
+
+def _end_position(segment: PolySegment) -> FloatArray:
+    """``segment.end_position`` by scalar Horner (the same float operations, in the same order,
+    as :func:`~trajext_gym.core.polynomial.polyval_local`: bit-identical, without its array
+    overhead)."""
+    tau = (segment.t0 + segment.duration) - segment.t0
+    rows = segment.coeffs.tolist()
+    x, y = rows[-1]
+    for cx, cy in rows[-2::-1]:
+        x = x * tau + cx
+        y = y * tau + cy
+    return np.array((x, y))
 
 
 class TrajectoryExtender:
@@ -379,13 +393,21 @@ class TrajectoryExtender:
 
     # -- decisions (state changes) ------------------------------------------------------------
     def _commit(self, segment: PolySegment, restart: bool) -> None:
-        if len(self._trajectory) == 0 and segment.t0 > self._origin + _TIME_TOL:
-            self._trajectory.append(
-                PolySegment.hold(self._rest_position, self._origin, segment.t0 - self._origin)
-            )
-        self._trajectory.cut_and_append(segment.t0, segment)
+        tr = self._trajectory
+        t_j = float(segment.t0)
+        if len(tr) == 0:
+            if t_j > self._origin + _TIME_TOL:
+                tr.append(PolySegment.hold(self._rest_position, self._origin, t_j - self._origin))
+        else:
+            end = tr.t_end
+            if t_j > end:
+                # standing since the last piece ended: hold at the rest point until the junction
+                # (what ``cut_and_append`` would insert, without its trajectory query: the last
+                # piece is the previous segment up to its own end, where the robot rests)
+                tr.append(PolySegment.hold(self._rest_position, end, t_j - end), end, t_j)
+        tr.cut_and_append(t_j, segment)
         self._current = segment
-        self._rest_position = segment.end_position
+        self._rest_position = _end_position(segment)
         self._state = ExtenderState.EXECUTE
         self._k = 0 if restart else self._k + 1
 

@@ -345,11 +345,13 @@ def _eval_one(tab: FloatArray, vtab: FloatArray, taus: list[float]) -> list[list
     pw = np.empty((q, d))
     pw[:, 0] = 1.0
     pw[:, 1:] = np.asarray(taus)[:, None]
-    np.cumprod(pw, axis=1, out=pw)
-    out = pw @ tab
-    v = pw[:, : vtab.shape[0]] @ vtab
-    out[:, _S] = v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]
-    return out.tolist()
+    pw.cumprod(axis=1, out=pw)
+    out = (pw @ tab).tolist()
+    # |v|^2 from the velocity components, on Python floats (the same operations as
+    # ``_eval_rows``: vx * vx + vy * vy)
+    for r, (vx, vy) in zip(out, (pw[:, : vtab.shape[0]] @ vtab).tolist(), strict=True):
+        r[_S] = vx * vx + vy * vy
+    return out
 
 
 def _vertex(
@@ -681,7 +683,7 @@ class Restrictions:
 
         # -- the grid (one matrix product from the bilinear features) and the polynomial table
         g3, tab3 = _table(c[None], maps)  # the batched arithmetic, so that the grid agrees
-        s, asq, cr = (x[0] for x in g3)
+        s, asq, cr = g3[0][0], g3[1][0], g3[2][0]
         tabm = tab3[0]
         den = np.maximum(s, eps2)
         omega = np.abs(cr)
@@ -693,10 +695,11 @@ class Restrictions:
         valid = ~invalid
         still = s <= eps2
         if use_w:
-            jj = np.flatnonzero(still)
+            jj = still.nonzero()[0]
             if jj.shape[0]:
                 tv = maps.taylor_v
-                omega[jj] = [_turn_rate_limit_one((tv[j] @ c).tolist()) for j in jj.tolist()]
+                # one stacked product (the same per-point matrix products as ``tv[j] @ c``)
+                omega[jj] = [_turn_rate_limit_one(vd) for vd in (tv[jj] @ c).tolist()]
         else:
             np.putmask(omega, still, 0.0)
         j_s, j_k, j_w, j_a = (
@@ -854,8 +857,22 @@ def _exact_max_s(s_coeffs: FloatArray, a: float, b: float) -> float:
     from numpy.polynomial import polynomial as P
 
     cand = [a, b]
-    der = np.trim_zeros(P.polyder(s_coeffs), "b")
-    if der.shape[0] > 1:
+    der = P.polyder(s_coeffs)
+    k = der.shape[0]
+    while k and der[k - 1] == 0.0:  # trailing zeros off (``np.trim_zeros(der, "b")``)
+        k -= 1
+    der = der[:k]
+    if k > 1:
         # every point of [a, b] gives an attained value, so clipped real parts are safe
-        cand.extend(float(np.clip(r.real, a, b)) for r in np.atleast_1d(P.polyroots(der)))
-    return float(np.max(P.polyval(np.asarray(cand), s_coeffs)))
+        cand.extend(min(max(r.real, a), b) for r in np.atleast_1d(P.polyroots(der)).tolist())
+    # ``P.polyval`` (Horner: ``c0 = c[-1] + x*0``, then ``c0 = c[-i] + c0*x``) on Python floats
+    coeffs = s_coeffs.tolist()
+    top = coeffs[-1]
+    rest = coeffs[-2::-1]
+    vals = []
+    for x in cand:
+        c0 = top + x * 0.0
+        for ci in rest:
+            c0 = ci + c0 * x
+        vals.append(c0)
+    return float(np.max(np.array(vals)))

@@ -33,6 +33,7 @@ and ``"coasting"`` (STOP state but the robot has not reached its stop point yet,
 no restart is possible before it stands still; reported by the what-if checks only — ``step``
 flags it as ``info["coasting"]`` and does not count it as a rejection)."""
 
+_STATE_NAMES: dict[ExtenderState, str] = {st: st.name for st in ExtenderState}  # (Enum.name is slow)
 _HEADING_SPEED = 1e-3  # m/s: below this the velocity direction is not trusted as the heading
 
 
@@ -433,7 +434,7 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             "voluntary_stop": bool(stop_req),
             "coasting": coasting,
             "stopped": bool(at_rest),
-            "state": ext.state.name,
+            "state": _STATE_NAMES[ext.state],
             "collision": collision,
             "collision_with": collision_with,
             "leader_lost": bool(lost),
@@ -607,9 +608,11 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         dim = self.config.action_dim
         if a.shape != (dim,):
             raise ValueError(f"action must have shape ({dim},), got {a.shape}")
-        if not np.isfinite(a).all():
-            raise ValueError(f"action must be finite, got {a.tolist()}")
-        return np.minimum(np.maximum(a, -1.0), 1.0)
+        vals = a.tolist()
+        for x in vals:
+            if not math.isfinite(x):
+                raise ValueError(f"action must be finite, got {vals}")
+        return np.array([min(max(x, -1.0), 1.0) for x in vals])
 
     def _waypoint(self, a2: FloatArray) -> FloatArray:
         c, s = math.cos(self._heading), math.sin(self._heading)
@@ -654,11 +657,19 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """
         ext = self._require()
         seg = ext.current_segment
+        out = np.empty((times.shape[0], 2))
         if seg is None:
-            return np.broadcast_to(ext.stop_position, (times.shape[0], 2)).copy()
-        tau = np.minimum(times, seg.t_end) - seg.t0
+            out[:] = ext.stop_position
+            return out
+        t_end = seg.t_end
+        if float(times[0]) >= t_end:
+            # standing at the segment's end: every row is that end point, which is the stop
+            # position (the same Horner evaluation at tau = t_end - t0, computed on commit)
+            out[:] = ext.stop_position
+            return out
+        tau = np.minimum(times, t_end) - seg.t0
         c = seg.coeffs
-        out = np.broadcast_to(c[-1], (tau.shape[0], 2)).copy()
+        out[:] = c[-1]
         col = tau[:, None]
         for row in c[-2::-1]:
             out *= col

@@ -164,6 +164,14 @@ class ObservationCodec:
         self._i_tts = L["time_to_stop"].start
         self._i_prev_rej = L["prev_rejected"].start
         self._inv_lidar = 1.0 / config.world_config.lidar_range
+        # every scalar slot ``encode`` writes one by one, in the order it lists their values
+        self._scalar_idx = np.array(
+            [i for pair in self._head for i in pair]
+            + [self._i_visible, self._i_age, self._i_stopped, self._i_tts, self._i_prev_rej],
+            dtype=np.intp,
+        )
+        self._sl_lidar = L["lidar"]
+        self._sl_prev_action = L["prev_action"]
 
     def _component_scales(self) -> dict[str, float]:
         c = self.config
@@ -224,33 +232,36 @@ class ObservationCodec:
         inv_v, inv_reach, inv_far = 1.0 / self.config.v_max, 1.0 / self.reach, 1.0 / self.far
         ax, ay = float(anchor[0]), float(anchor[1])
         lx, ly = float(leader_position[0]), float(leader_position[1])
-        head = self._head  # scalar slots of the first five 2-vectors, in layout order
-        for (i, j), (x, y), k in zip(
-            head,
-            (
-                (float(velocity[0]), float(velocity[1])),
-                (ax, ay),
-                (lx, ly),
-                (float(leader_velocity[0]), float(leader_velocity[1])),
-                (lx - ax, ly - ay),
-            ),
-            (inv_v, inv_reach, inv_far, inv_v, inv_far),
-            strict=True,
-        ):
-            o[i] = (c * x + s * y) * k
-            o[j] = (-s * x + c * y) * k
+        vx, vy = float(velocity[0]), float(velocity[1])
+        ux, uy = float(leader_velocity[0]), float(leader_velocity[1])
+        fx, fy = lx - ax, ly - ay
+        # the five 2-vectors rotated into the robot frame and scaled, then the scalar slots;
+        # one fancy assignment (float64 -> float32 rounding per value, as scalar assignment)
+        o[self._scalar_idx] = [
+            (c * vx + s * vy) * inv_v,
+            (-s * vx + c * vy) * inv_v,
+            (c * ax + s * ay) * inv_reach,
+            (-s * ax + c * ay) * inv_reach,
+            (c * lx + s * ly) * inv_far,
+            (-s * lx + c * ly) * inv_far,
+            (c * ux + s * uy) * inv_v,
+            (-s * ux + c * uy) * inv_v,
+            (c * fx + s * fy) * inv_far,
+            (-s * fx + c * fy) * inv_far,
+            1.0 if leader_visible else 0.0,
+            leader_age / self.config.lost_time,
+            1.0 if stopped else 0.0,
+            time_to_stop / self.config.segment_duration,
+            1.0 if prev_rejected else 0.0,
+        ]
         if "waypoints" in L:
             w = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
             rf = np.stack((c * w[:, 0] + s * w[:, 1], -s * w[:, 0] + c * w[:, 1]), axis=1)
             o[L["waypoints"]] = rf.ravel() * inv_reach
-        o[self._i_visible] = 1.0 if leader_visible else 0.0
-        o[self._i_age] = leader_age / self.config.lost_time
-        o[L["lidar"]] = lidar
-        o[L["lidar"]] *= self._inv_lidar
-        o[self._i_stopped] = 1.0 if stopped else 0.0
-        o[self._i_tts] = time_to_stop / self.config.segment_duration
-        o[L["prev_action"]] = prev_action
-        o[self._i_prev_rej] = 1.0 if prev_rejected else 0.0
+        sl = self._sl_lidar
+        o[sl] = lidar
+        o[sl] *= self._inv_lidar
+        o[self._sl_prev_action] = prev_action
         np.clip(o, self.low, self.high, out=o)
         return o
 

@@ -62,6 +62,11 @@ class SweepHit:
     obstacle: int
 
 
+def _same(a: float, b: float) -> bool:
+    """``a`` and ``b`` are the same float (``-0.0`` and ``0.0`` differ; inputs are finite)."""
+    return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
+
+
 def _as_point(value: ArrayLike, name: str) -> FloatArray:
     p = np.asarray(value, dtype=np.float64)
     if p.shape != (2,):
@@ -106,6 +111,11 @@ class World:
         self._acc_weights: dict[tuple[int, float], FloatArray] = {}
         self._ones2 = np.ones(2)
         self._vander: dict[tuple[int, int, float, float], tuple[FloatArray, FloatArray]] = {}
+        # last lidar / line-of-sight query and its answer, keyed by the geometry object (the
+        # static scene: a reset builds a new one) and the exact float inputs. A robot standing
+        # still repeats the same query every step; the answer is a pure function of these.
+        self._lidar_memo: tuple[Geometry, float, float, float, FloatArray] | None = None
+        self._los_memo: tuple[Geometry, float, float, float, float, bool] | None = None
 
     # -- building -------------------------------------------------------------------------------
     def reset(
@@ -412,7 +422,23 @@ class World:
 
     def line_of_sight(self, a: ArrayLike, b: ArrayLike) -> bool:
         """True if the straight segment from ``a`` to ``b`` [m] crosses no obstacle (walls ignored)."""
-        return self._los(self._require(), _as_point(a, "a"), _as_point(b, "b"))
+        geom = self._require()
+        pa, pb = _as_point(a, "a"), _as_point(b, "b")
+        ax, ay = pa.tolist()
+        bx, by = pb.tolist()
+        memo = self._los_memo
+        if (
+            memo is not None
+            and memo[0] is geom
+            and _same(memo[1], ax)
+            and _same(memo[2], ay)
+            and _same(memo[3], bx)
+            and _same(memo[4], by)
+        ):
+            return memo[5]
+        out = self._los(geom, pa, pb)
+        self._los_memo = (geom, ax, ay, bx, by, out)
+        return out
 
     def line_of_sight_pymunk(self, a: ArrayLike, b: ArrayLike) -> bool:
         """:meth:`line_of_sight` answered by a pymunk segment query (reference implementation)."""
@@ -439,11 +465,23 @@ class World:
         if not math.isfinite(heading):
             raise ValueError(f"heading must be finite, got {heading}")
         geom = self._require()
+        x, y = p.tolist()
+        memo = self._lidar_memo
+        if (
+            memo is not None
+            and memo[0] is geom
+            and _same(memo[1], x)
+            and _same(memo[2], y)
+            and _same(memo[3], heading)
+        ):
+            return memo[4].copy()
         rng_max = self.config.lidar_range
         c, s = math.cos(heading), math.sin(heading)
         dirs = self._dirs_buf
         np.matmul(np.array([[c, -s], [s, c]]), self._ray_dirs, out=dirs[0:2])
-        return np.minimum(geom.cast_fan_t(float(p[0]), float(p[1]), dirs, rng_max), rng_max)
+        out = np.minimum(geom.cast_fan_t(x, y, dirs, rng_max), rng_max)
+        self._lidar_memo = (geom, x, y, heading, out.copy())
+        return out
 
     def lidar_pymunk(self, position: ArrayLike, heading: float) -> FloatArray:
         """:meth:`lidar` answered by one pymunk ``segment_query_first`` per ray (reference)."""
