@@ -85,16 +85,30 @@ def bench_level(level: int, seed: int, n: int) -> dict[str, float]:
         for s in rnd_segs:
             world.sweep(s, 0.0, 2.0)
 
+    # lidar and line of sight remember their last query (a standing robot): alternate two
+    # headings / targets so that every timed call computes
+    heads = [heading, heading + 1e-3]
+    lps = [lp, lp + 1e-3]
+    flip = [0]
+
+    def lidar_np() -> None:
+        flip[0] ^= 1
+        world.lidar(p, heads[flip[0]])
+
+    def los_np() -> None:
+        flip[0] ^= 1
+        world.line_of_sight(p, lps[flip[0]])
+
     out = {
         "obstacles": float(len(world.obstacles)),
         "lidar rnd": _us(lidar_rnd, max(1, n // m)) / m,
         "sweep rnd": _us(sweep_rnd, max(1, n // m)) / m,
-        "lidar np": _us(lambda: world.lidar(p, heading), n),
+        "lidar np": _us(lidar_np, n),
         "lidar pm": _us(lambda: world.lidar_pymunk(p, heading), max(1, n // 4)),
         "sweep np": _us(lambda: world.sweep(seg, 0.0, 2.0), n),
         "sweep pm": _us(lambda: world.sweep_pymunk(seg, 0.0, 2.0), max(1, n // 4)),
         "batch16": _us(lambda: world.sweep_batch(coeffs, 0.0, 4.0), max(1, n // 4)),
-        "los": _us(lambda: world.line_of_sight(p, lp), n),
+        "los": _us(los_np, n),
         "collide": _us(lambda: world.collides(p), n),
         "leader": _us(lambda: world.step_leader(2.0), n),
         "reset": _us(lambda: world.reset(np.random.default_rng(seed)), max(1, n // 50)),
