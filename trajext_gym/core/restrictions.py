@@ -236,15 +236,15 @@ def _maps(n: int, a: float, b: float, samples: int) -> _Maps:
     """
     taus = np.linspace(a, b, samples + 1)
     d = max(2 * n - 1, 1)
-    base = np.zeros((n, n, 2, 3, d))
+    base5 = np.zeros((n, n, 2, 3, d))
     for i in range(1, n + 1):
         for j in range(1, n + 1):
-            base[i - 1, j - 1, 0, 0, i + j - 2] += i * j
+            base5[i - 1, j - 1, 0, 0, i + j - 2] += i * j
             if i >= 2 and j >= 2:
-                base[i - 1, j - 1, 0, 1, i + j - 4] += i * (i - 1) * j * (j - 1)
+                base5[i - 1, j - 1, 0, 1, i + j - 4] += i * (i - 1) * j * (j - 1)
             if i != j:
-                base[i - 1, j - 1, 1, 2, i + j - 3] += -0.5 * i * j * (j - i)
-    base = base.reshape(2 * n * n, 3 * d)
+                base5[i - 1, j - 1, 1, 2, i + j - 3] += -0.5 * i * j * (j - i)
+    base = base5.reshape(2 * n * n, 3 * d)
     der = np.zeros((d, d))  # row vector p -> p @ der = coefficients of p'
     for m in range(1, d):
         der[m, m - 1] = m

@@ -186,6 +186,8 @@ def _accept_greedy(xs: FloatArray, ys: FloatArray, rb: FloatArray, fits: NDArray
         size = min(2 * size, _CHUNK)
         m0 = len(acc)
         cx, cy, crg = xs[ch], ys[ch], rg[ch]
+        maybe: np.ndarray
+        unsure: list[bool]
         if m0:
             dx = cx[:, None] - ax[:m0]
             dy = cy[:, None] - ay[:m0]
