@@ -197,7 +197,7 @@ def _accept_greedy(xs: FloatArray, ys: FloatArray, rb: FloatArray, fits: NDArray
             sure = d2 < lim2 * (1.0 - _SURE)
             maybe = (d2 <= lim2 * (1.0 + _SURE)) & ~sure
             survivors = np.flatnonzero(~sure.any(axis=1)).tolist()
-            unsure = [bool(u) for u in maybe.any(axis=1)]
+            unsure = np.asarray(maybe.any(axis=1)).tolist()
         else:
             survivors = list(range(ch.shape[0]))
             unsure = [False] * ch.shape[0]
