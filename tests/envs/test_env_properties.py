@@ -52,3 +52,27 @@ def test_any_action_sequence_keeps_the_invariants(
             np.testing.assert_allclose(RAW.robot_position, ext.stop_position, atol=1e-12)
         if term or trunc:
             break
+
+
+def test_unstable_min_norm_configuration_is_refused() -> None:
+    """min-norm with spare coefficients amplifies the chain (spectral radius > 1): refused."""
+    import gymnasium as gym
+    import pytest
+
+    from trajext_gym.core import ExtensionSolver
+
+    assert ExtensionSolver(n=6, m=2, dt=2.0).spectral_radius > 1.0  # the premise
+    with pytest.raises(ValueError, match="unstable"):
+        gym.make("TrajExt/LeaderFollow-v0", n=6)
+    # the same degree with a physically meaningful objective is fine
+    env = gym.make("TrajExt/LeaderFollow-v0", n=6, objective="min-jerk")
+    env.reset(seed=0)
+    env.close()
+
+
+def test_impossible_solver_parameters_name_the_problem() -> None:
+    import gymnasium as gym
+    import pytest
+
+    with pytest.raises(ValueError, match="constraint rows: need n >= 4"):
+        gym.make("TrajExt/LeaderFollow-v0", n=2)

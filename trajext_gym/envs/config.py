@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from trajext_gym.core.solver import ExtensionSolver
 from trajext_gym.world.config import WorldConfig
 
 __all__ = ["LEVELS", "LeaderFollowConfig", "RewardWeights"]
@@ -198,6 +199,19 @@ class LeaderFollowConfig:
             raise ValueError(f"objective must be one of {_OBJECTIVES}, got {self.objective!r}")
         if self.continuity not in _CONTINUITIES:
             raise ValueError(f"continuity must be one of {_CONTINUITIES}, got {self.continuity!r}")
+        # impossible solver parameters (e.g. n too small for the constraint rows) raise here,
+        # named by the solver; an unstable map (spectral radius >= 1: min-norm with spare
+        # coefficients) would let a long episode's trajectory grow without bound
+        solver = ExtensionSolver(
+            n=self.n, m=self.m, dt=self.dt, objective=self.objective, continuity=self.continuity
+        )
+        if solver.spectral_radius >= 1.0:
+            raise ValueError(
+                f"objective={self.objective!r} with n={self.n}, m={self.m}, dt={self.dt}, "
+                f"continuity={self.continuity!r} gives an unstable extension map (spectral "
+                f"radius {solver.spectral_radius:.3g} >= 1): use objective='min-acceleration' or "
+                f"'min-jerk', or fewer free coefficients (smaller n)"
+            )
         world = self.world
         if world is None:
             world = WorldConfig(level=self.level)
