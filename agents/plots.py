@@ -79,7 +79,7 @@ def finish_trace(env: Any, trace: EpisodeTrace) -> None:
     """Sample the driven trajectory every 0.1 s for the map and the profiles."""
     base = env.unwrapped
     # the env exposes no public extender yet: read its private one, for plotting only
-    ext = getattr(base, "extender", None) or base._ext
+    ext = base.extender
     traj = ext.trajectory
     t_end = float(ext.t)
     t = np.arange(0.0, t_end + 1e-9, 0.1)
