@@ -78,7 +78,6 @@ def record_step(env: Any, trace: EpisodeTrace, info: dict[str, Any]) -> None:
 def finish_trace(env: Any, trace: EpisodeTrace) -> None:
     """Sample the driven trajectory every 0.1 s for the map and the profiles."""
     base = env.unwrapped
-    # the env exposes no public extender yet: read its private one, for plotting only
     ext = base.extender
     traj = ext.trajectory
     t_end = float(ext.t)
