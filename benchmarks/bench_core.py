@@ -213,7 +213,9 @@ def bench_checks(ctx: BenchContext) -> None:
     ]:
         coeffs = s.next_coeffs_batch(seg.coeffs, wps)
         t_single = time_per_call(lambda r=r: r.check(seg), n_single, ctx.repeats)
-        t_check = time_per_call(lambda r=r, c=coeffs: r.check_batch(c, s.duration), n_batch, ctx.repeats)
+        t_check = time_per_call(
+            lambda r=r, c=coeffs: r.check_batch(c, s.duration), n_batch, ctx.repeats
+        )
         t_both = time_per_call(
             lambda r=r: r.check_batch(s.next_coeffs_batch(seg.coeffs, wps), s.duration),
             n_batch,

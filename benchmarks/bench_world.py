@@ -122,8 +122,20 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=2000, help="calls per timing round")
     ap.add_argument("--seed", type=int, default=0, help="world seed")
     args = ap.parse_args()
-    cols = ["lidar np", "lidar pm", "sweep np", "sweep pm", "batch16", "los", "collide", "leader",
-            "reset", "step sum", "lidar rnd", "sweep rnd"]
+    cols = [
+        "lidar np",
+        "lidar pm",
+        "sweep np",
+        "sweep pm",
+        "batch16",
+        "los",
+        "collide",
+        "leader",
+        "reset",
+        "step sum",
+        "lidar rnd",
+        "sweep rnd",
+    ]
     import trajext_gym.world as tw
 
     print(f"trajext_gym.world from {tw.__file__}")

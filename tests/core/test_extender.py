@@ -73,7 +73,9 @@ def test_case3_replay_stop_and_go() -> None:
     np.testing.assert_allclose(traj.position(16.0), [1.55, 0.0], atol=1e-9)
     np.testing.assert_allclose(traj.velocity(16.0), [0.0, 0.0], atol=1e-9)
     # the designated waypoints are passed at their times
-    np.testing.assert_allclose(traj.position(np.array([6.0, 8.0])), [[0.65, 0.0], [0.9, 0.0]], atol=1e-9)
+    np.testing.assert_allclose(
+        traj.position(np.array([6.0, 8.0])), [[0.65, 0.0], [0.9, 0.0]], atol=1e-9
+    )
     # and it is exactly the cases module's replay
     ts = np.linspace(0.0, 18.0, 361)
     ref = cases.run_case("case3").trajectory
@@ -121,7 +123,9 @@ def test_rejection_stops_at_rest_and_a_later_waypoint_restarts_from_rest() -> No
     ts = np.array([t_restart - 1e-9, t_restart, t_restart + 1e-9])
     np.testing.assert_allclose(ex.position(ts), np.tile(stop_point, (3, 1)), atol=1e-9)
     np.testing.assert_allclose(ex.velocity(t_restart), 0.0, atol=1e-12)
-    np.testing.assert_allclose(ex.position(t_restart + 4.0), stop_point + np.array([0.3, 0.1]), atol=1e-9)
+    np.testing.assert_allclose(
+        ex.position(t_restart + 4.0), stop_point + np.array([0.3, 0.1]), atol=1e-9
+    )
 
 
 def test_coasting_when_m_is_three() -> None:
@@ -167,7 +171,9 @@ class _BatchValidator:
     def __call__(self, seg: PolySegment) -> tuple[str, ...]:
         return ("collision",) if seg.end_position[1] > 0.05 else ()
 
-    def validate_batch(self, coeffs: np.ndarray, t0: float, duration: float) -> list[tuple[str, ...]]:
+    def validate_batch(
+        self, coeffs: np.ndarray, t0: float, duration: float
+    ) -> list[tuple[str, ...]]:
         self.batch_calls += 1
         return [self(PolySegment(t0, duration, c)) for c in coeffs]
 

@@ -57,7 +57,11 @@ def test_reset_with_bad_robot_start_keeps_previous_scene() -> None:
         world.reset(np.random.default_rng(4), robot_start=(0.05, 0.05))  # touches the arena wall
     with pytest.raises(ValueError, match="robot_start"):
         world.reset(np.random.default_rng(4), robot_start=(np.nan, 1.0))
-    assert (world.obstacles, world.robot_position.tolist(), world.leader.position.tolist()) == before
+    assert (
+        world.obstacles,
+        world.robot_position.tolist(),
+        world.leader.position.tolist(),
+    ) == before
 
 
 def test_queries_before_reset_raise() -> None:

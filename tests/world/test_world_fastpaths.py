@@ -42,12 +42,15 @@ for _lvl, _w in _WORLDS.items():
 
 @given(
     level=st.sampled_from([1, 2]),
-    x=st.floats(-3.0, 19.0), y=st.floats(-3.0, 19.0),
-    w=st.floats(0.0, 3.0), h=st.floats(0.0, 3.0),
+    x=st.floats(-3.0, 19.0),
+    y=st.floats(-3.0, 19.0),
+    w=st.floats(0.0, 3.0),
+    h=st.floats(0.0, 3.0),
     margin=st.floats(0.0, 0.8),
 )
-def test_grid_never_clears_a_box_that_is_near_an_obstacle(level: int, x: float, y: float, w: float, h: float,
-                                                          margin: float) -> None:
+def test_grid_never_clears_a_box_that_is_near_an_obstacle(
+    level: int, x: float, y: float, w: float, h: float, margin: float
+) -> None:
     world = _WORLDS[level]
     geom = world.geometry
     lo, hi = np.array([x, y]), np.array([x + w, y + h])
@@ -82,7 +85,10 @@ def test_grid_is_conservative_for_obstacles_at_the_arena_border_and_boxes_outsid
     disc = Obstacle("circle", (0.6, 8.0), 0.0, (1.0, 1.0))
     world = _scene([disc], start=(8.0, 8.0))
     geom = world.geometry
-    lo, hi = np.array([-1.0, 7.5]), np.array([-0.05, 8.5])  # entirely outside the arena, 0.15 m away
+    lo, hi = (
+        np.array([-1.0, 7.5]),
+        np.array([-0.05, 8.5]),
+    )  # entirely outside the arena, 0.15 m away
     assert _reference_near(world, lo, hi, 0.2).any()
     assert not geom.clear_box(-1.0, 7.5, -0.05, 8.5, 0.2)
     assert geom.near(lo, hi, 0.2) is not None
@@ -111,8 +117,8 @@ def test_lidar_rays_grazing_bounding_circles_and_far_ends_agree_with_pymunk() ->
     """Obstacles whose bounding circles reach into the range while the obstacles themselves
     barely do (or do not), seen from many positions and headings around them."""
     obstacles = [
-        Obstacle("box", (9.0, 8.0), math.pi / 4, (1.2, 1.2)),     # corner pointing at the robot
-        Obstacle("wall", (12.5, 11.0), 0.6, (4.0, 0.2)),          # only an end within reach
+        Obstacle("box", (9.0, 8.0), math.pi / 4, (1.2, 1.2)),  # corner pointing at the robot
+        Obstacle("wall", (12.5, 11.0), 0.6, (4.0, 0.2)),  # only an end within reach
         Obstacle("circle", (4.0, 13.6), 0.0, (1.0, 1.0)),
         Obstacle("wall", (3.0, 3.0), -0.3, (3.5, 0.3)),
     ]
@@ -125,7 +131,9 @@ def test_lidar_rays_grazing_bounding_circles_and_far_ends_agree_with_pymunk() ->
             if not (0.05 < p[0] < 15.95 and 0.05 < p[1] < 15.95) or world.clearance(p) <= 1e-3:
                 continue
             heading = float(rng.uniform(-math.pi, math.pi))
-            np.testing.assert_allclose(world.lidar(p, heading), world.lidar_pymunk(p, heading), rtol=0.0, atol=1e-6)
+            np.testing.assert_allclose(
+                world.lidar(p, heading), world.lidar_pymunk(p, heading), rtol=0.0, atol=1e-6
+            )
             n += 1
     assert n > 20
 
@@ -136,7 +144,9 @@ def test_cast_fan_matches_the_lidar() -> None:
     heading = 0.4
     deltas = world._lidar_deltas(heading)
     alpha = world.geometry.cast_fan(p, deltas)
-    np.testing.assert_allclose(L * np.minimum(alpha, 1.0), world.lidar(p, heading), rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(
+        L * np.minimum(alpha, 1.0), world.lidar(p, heading), rtol=0.0, atol=1e-12
+    )
 
 
 # -- sweeps and sight lines grazing an obstacle -----------------------------------------------------
@@ -155,7 +165,9 @@ def test_sweep_passing_a_disc_at_the_contact_distance(offset: float, bend: float
     world = _scene([disc])
     r, tol = world.robot_radius, world.config.sweep_tolerance
     y = 8.0 + 0.5 + r + offset
-    c = np.array([[6.0, y + 2.0 * bend], [1.0, -2.0 * bend], [0.0, 0.5 * bend]])  # closest at t = 2, x = 8
+    c = np.array(
+        [[6.0, y + 2.0 * bend], [1.0, -2.0 * bend], [0.0, 0.5 * bend]]
+    )  # closest at t = 2, x = 8
     seg = PolySegment(0.0, 4.0, c)
     assert seg.position(2.0)[1] == pytest.approx(y)
     hit = world.sweep(seg)
@@ -180,8 +192,9 @@ def test_line_of_sight_grazing_a_box(offset: float) -> None:
 
 
 # -- layout acceptance --------------------------------------------------------------------------
-def _greedy_reference(xs: list[float], ys: list[float], rb: list[float], fits: list[bool], gap: float,
-                      wanted: int) -> list[int]:
+def _greedy_reference(
+    xs: list[float], ys: list[float], rb: list[float], fits: list[bool], gap: float, wanted: int
+) -> list[int]:
     """The greedy scan as specified: accept j if hypot(...) >= (rb_j + gap) + rb_i for all accepted."""
     acc: list[int] = []
     for j in range(len(xs)):
@@ -195,13 +208,19 @@ def _greedy_reference(xs: list[float], ys: list[float], rb: list[float], fits: l
 
 
 @given(
-    pts=st.lists(st.tuples(st.integers(0, 12), st.integers(0, 12), st.sampled_from([0.5, 1.0, 1.5]),
-                           st.booleans()), min_size=1, max_size=300),
+    pts=st.lists(
+        st.tuples(
+            st.integers(0, 12), st.integers(0, 12), st.sampled_from([0.5, 1.0, 1.5]), st.booleans()
+        ),
+        min_size=1,
+        max_size=300,
+    ),
     gap=st.sampled_from([0.5, 1.0, 2.0]),
     wanted=st.integers(1, 40),
 )
-def test_vectorised_acceptance_equals_the_greedy_scan(pts: list[tuple[int, int, float, bool]], gap: float,
-                                                      wanted: int) -> None:
+def test_vectorised_acceptance_equals_the_greedy_scan(
+    pts: list[tuple[int, int, float, bool]], gap: float, wanted: int
+) -> None:
     """Integer coordinates and binary radii put many pairs exactly on the threshold (3-4-5
     triangles, equal sums), where only math.hypot decides."""
     xs = [float(p[0]) for p in pts]
@@ -220,7 +239,9 @@ def test_vectorised_acceptance_on_generated_candidates() -> None:
         rb = rng.uniform(0.2, 1.2, n)
         fits = rng.random(n) < 0.95
         got = _accept_greedy(xs, ys, rb, fits, 0.9, 26)
-        assert got == _greedy_reference(xs.tolist(), ys.tolist(), rb.tolist(), fits.tolist(), 0.9, 26)
+        assert got == _greedy_reference(
+            xs.tolist(), ys.tolist(), rb.tolist(), fits.tolist(), 0.9, 26
+        )
         assert len(got) > 5
 
 
@@ -245,8 +266,11 @@ def test_leader_leg_check_agrees_with_the_pymunk_query(level: int) -> None:
         assert world._leader_clear(a, b) == ref
         blocked += not ref
         lo, hi = np.minimum(a, b), np.maximum(a, b)
-        shortcut += bool(lo.min() > r and hi.max() < 16.0 - r
-                         and world.geometry.clear_box(lo[0], lo[1], hi[0], hi[1], r + 1e-6))
+        shortcut += bool(
+            lo.min() > r
+            and hi.max() < 16.0 - r
+            and world.geometry.clear_box(lo[0], lo[1], hi[0], hi[1], r + 1e-6)
+        )
     assert 0 < blocked < 300 and shortcut > 0  # both answers and the shortcut exercised
 
 
@@ -258,9 +282,9 @@ def test_line_of_sight_past_a_bounding_circle_and_through_it() -> None:
     box = Obstacle("box", (4.0, 12.0), math.pi / 4, (1.0, 1.0))  # bounding radius 0.707
     world = _scene([disc, box])
     cases = [
-        ((6.0, 9.0), (9.0, 12.0), True),    # passes 0.5 + ~0.2 above the disc
+        ((6.0, 9.0), (9.0, 12.0), True),  # passes 0.5 + ~0.2 above the disc
         ((6.0, 6.0), (10.0, 10.0), False),  # through the disc's centre
-        ((7.0, 8.5), (9.0, 8.5), False),    # tangent to the disc (touching blocks)
+        ((7.0, 8.5), (9.0, 8.5), False),  # tangent to the disc (touching blocks)
     ]
     # parallel to the box's upper-right edge (0.5 m from its centre), 0.6 m out (inside the
     # bounding circle, clear of the box) and 0.45 m out (through the box)

@@ -67,7 +67,7 @@ def test_obstacles_keep_the_gap(level: int) -> None:
             r = a.bounding_radius
             assert gap + r <= a.center[0] <= w - gap - r
             assert gap + r <= a.center[1] <= h - gap - r
-            for b in obs[i + 1:]:
+            for b in obs[i + 1 :]:
                 assert math.dist(a.center, b.center) >= r + b.bounding_radius + gap
 
 
@@ -81,8 +81,18 @@ def test_robot_and_leader_start_clear(level: int) -> None:
         r = world.robot_position
         lp = world.leader.position
         # pymunk as the judge: nothing within the robot radius + clearance
-        assert space.point_query_nearest(tuple(r), cfg.robot_radius + cfg.robot_start_clearance - 1e-9, SCENE) is None
-        assert space.point_query_nearest(tuple(lp), cfg.leader_radius + cfg.leader_margin - 1e-9, SCENE) is None
+        assert (
+            space.point_query_nearest(
+                tuple(r), cfg.robot_radius + cfg.robot_start_clearance - 1e-9, SCENE
+            )
+            is None
+        )
+        assert (
+            space.point_query_nearest(
+                tuple(lp), cfg.leader_radius + cfg.leader_margin - 1e-9, SCENE
+            )
+            is None
+        )
         assert math.dist(r, lp) == pytest.approx(cfg.robot_start_distance)
         assert world.line_of_sight(r, lp)
         assert not world.collides(r)
@@ -92,14 +102,18 @@ def test_robot_start_given_is_used() -> None:
     world = World(level=0)
     world.reset(np.random.default_rng(0), robot_start=(3.0, 4.0))
     assert world.robot_position.tolist() == [3.0, 4.0]
-    assert math.dist(world.robot_position, world.leader.position) == pytest.approx(world.config.robot_start_distance)
+    assert math.dist(world.robot_position, world.leader.position) == pytest.approx(
+        world.config.robot_start_distance
+    )
 
 
 def test_world_does_not_import_gymnasium_or_renderers() -> None:
     import subprocess
     import sys
 
-    code = ("import sys, trajext_gym.world; "
-            "print(','.join(m for m in ('gymnasium', 'torch', 'pygame', 'matplotlib') if m in sys.modules))")
+    code = (
+        "import sys, trajext_gym.world; "
+        "print(','.join(m for m in ('gymnasium', 'torch', 'pygame', 'matplotlib') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""

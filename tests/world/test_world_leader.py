@@ -14,7 +14,9 @@ SCENE = pymunk.ShapeFilter(mask=CAT_OBSTACLE | CAT_WALL)
 ONE_HOT = {"walk": (1.0, 0.0, 0.0), "stop_and_go": (0.0, 1.0, 0.0), "reversal": (0.0, 0.0, 1.0)}
 
 
-def _walk(model: str, level: int, seed: int, steps: int) -> tuple[World, np.ndarray, np.ndarray, list[bool]]:
+def _walk(
+    model: str, level: int, seed: int, steps: int
+) -> tuple[World, np.ndarray, np.ndarray, list[bool]]:
     world = World(level=level, leader_model_probs=ONE_HOT[model], leader_mix="per_episode")
     world.reset(np.random.default_rng(seed))
     times = [np.array([0.0])]
@@ -57,7 +59,10 @@ def test_leader_mixture_per_leg_stays_clear() -> None:
         _, p = world.step_leader(2.0)
         models.add(world.leader.model)
         for a, b in zip(np.vstack([prev, p[:-1]]), p, strict=True):
-            assert thick_segment_query(space, tuple(a), tuple(b), world.config.leader_radius, SCENE) is None
+            assert (
+                thick_segment_query(space, tuple(a), tuple(b), world.config.leader_radius, SCENE)
+                is None
+            )
         prev = p[-1]
     assert models == {"walk", "stop_and_go", "reversal"}
 
@@ -87,7 +92,9 @@ def test_heading_follows_motion_and_holds_while_standing() -> None:
             seen_standing = True
             np.testing.assert_array_equal(leader.velocity, [0.0, 0.0])
         else:
-            assert leader.heading == pytest.approx(math.atan2(leader.velocity[1], leader.velocity[0]))
+            assert leader.heading == pytest.approx(
+                math.atan2(leader.velocity[1], leader.velocity[0])
+            )
         moved = np.diff(leader.history[-21:], axis=0)
         moved = moved[np.linalg.norm(moved, axis=1) > 1e-9]
         if leader.is_standing and moved.shape[0]:

@@ -19,7 +19,9 @@ def _world(level: int, seed: int) -> World:
     return world
 
 
-def _free_points(world: World, rng: np.random.Generator, n: int, clearance: float = 1e-3) -> np.ndarray:
+def _free_points(
+    world: World, rng: np.random.Generator, n: int, clearance: float = 1e-3
+) -> np.ndarray:
     w, h = world.arena
     out = []
     while len(out) < n:
@@ -98,7 +100,9 @@ def test_collides_matches_pymunk(level: int) -> None:
     assert 0 < hits < 400
 
 
-def _line(a: tuple[float, float], b: tuple[float, float], t0: float = 0.0, duration: float = 4.0) -> PolySegment:
+def _line(
+    a: tuple[float, float], b: tuple[float, float], t0: float = 0.0, duration: float = 4.0
+) -> PolySegment:
     pa, pb = np.asarray(a), np.asarray(b)
     return PolySegment(t0, duration, np.stack([pa, (pb - pa) / duration]))
 
@@ -157,7 +161,9 @@ def _random_segments(world: World, rng: np.random.Generator, n: int) -> list[Pol
     return segs
 
 
-def _dense_first_contact(world: World, seg: PolySegment, radius: float, num: int = 4001) -> tuple[float, float]:
+def _dense_first_contact(
+    world: World, seg: PolySegment, radius: float, num: int = 4001
+) -> tuple[float, float]:
     """(first time the disc touches anything on a dense grid or inf, min clearance) by pymunk."""
     ts, ps = seg.sample(num)
     w, h = world.arena
@@ -236,7 +242,13 @@ def test_set_robot_moves_the_pymunk_body() -> None:
 def test_lidar_in_a_large_arena_with_far_walls() -> None:
     """Every primitive out of range: all rays report the maximum range, as pymunk does."""
     world = World(level=1, arena_width=60.0, arena_height=60.0, num_obstacles=(0, 1, 1))
-    world.reset(np.random.default_rng(0), robot_start=(30.0, 30.0), obstacles=[Obstacle("circle", (5.0, 5.0), 0.0, (1.0, 1.0))])
+    world.reset(
+        np.random.default_rng(0),
+        robot_start=(30.0, 30.0),
+        obstacles=[Obstacle("circle", (5.0, 5.0), 0.0, (1.0, 1.0))],
+    )
     ranges = world.lidar((30.0, 30.0), 0.0)
-    np.testing.assert_array_equal(ranges, np.full(world.config.lidar_rays, world.config.lidar_range))
+    np.testing.assert_array_equal(
+        ranges, np.full(world.config.lidar_rays, world.config.lidar_range)
+    )
     np.testing.assert_allclose(ranges, world.lidar_pymunk((30.0, 30.0), 0.0), atol=1e-6)

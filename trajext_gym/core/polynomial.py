@@ -188,7 +188,9 @@ class PolySegment:
         """Jerk [m/s^3] at absolute time(s) ``t``."""
         return self._eval(self._d3, t)
 
-    def sample(self, num: int = 50, t_start: float | None = None, t_end: float | None = None) -> tuple[FloatArray, FloatArray]:
+    def sample(
+        self, num: int = 50, t_start: float | None = None, t_end: float | None = None
+    ) -> tuple[FloatArray, FloatArray]:
         """``num`` evenly spaced times in ``[t_start, t_end]`` (default the whole segment) and positions."""
         a = self.t0 if t_start is None else float(t_start)
         b = self.t_end if t_end is None else float(t_end)
@@ -233,7 +235,9 @@ class PiecewiseTrajectory:
             self.append(seg, a, b)
 
     # -- building -----------------------------------------------------------------------------
-    def append(self, segment: PolySegment, t_start: float | None = None, t_end: float | None = None) -> None:
+    def append(
+        self, segment: PolySegment, t_start: float | None = None, t_end: float | None = None
+    ) -> None:
         """Append ``segment`` driven over ``[t_start, t_end]`` (defaults: the segment's own span)."""
         a = segment.t0 if t_start is None else float(t_start)
         b = segment.t_end if t_end is None else float(t_end)
@@ -263,7 +267,13 @@ class PiecewiseTrajectory:
         if t_junction <= self._ends[-1]:
             self._ends[-1] = t_junction
         else:
-            self.append(PolySegment.hold(self.position(self._ends[-1]), self._ends[-1], t_junction - self._ends[-1]), self._ends[-1], t_junction)
+            self.append(
+                PolySegment.hold(
+                    self.position(self._ends[-1]), self._ends[-1], t_junction - self._ends[-1]
+                ),
+                self._ends[-1],
+                t_junction,
+            )
         self.append(segment, t_junction, segment.t_end)
 
     # -- inspection ---------------------------------------------------------------------------

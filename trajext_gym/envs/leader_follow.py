@@ -33,7 +33,9 @@ and ``"coasting"`` (STOP state but the robot has not reached its stop point yet,
 no restart is possible before it stands still; reported by the what-if checks only — ``step``
 flags it as ``info["coasting"]`` and does not count it as a rejection)."""
 
-_STATE_NAMES: dict[ExtenderState, str] = {st: st.name for st in ExtenderState}  # (Enum.name is slow)
+_STATE_NAMES: dict[ExtenderState, str] = {
+    st: st.name for st in ExtenderState
+}  # (Enum.name is slow)
 _HEADING_SPEED = 1e-3  # m/s: below this the velocity direction is not trusted as the heading
 
 

@@ -129,9 +129,17 @@ class WorldConfig:
     def __post_init__(self) -> None:
         # normalise sequences to tuples (the dataclass is frozen)
         for name in (
-            "num_obstacles", "obstacle_gap", "obstacle_kind_probs", "box_size", "wall_length",
-            "wall_width", "circle_radius", "leader_leg_length", "leader_pause",
-            "leader_reverse_length", "leader_model_probs",
+            "num_obstacles",
+            "obstacle_gap",
+            "obstacle_kind_probs",
+            "box_size",
+            "wall_length",
+            "wall_width",
+            "circle_radius",
+            "leader_leg_length",
+            "leader_pause",
+            "leader_reverse_length",
+            "leader_model_probs",
         ):
             value = getattr(self, name)
             try:
@@ -142,12 +150,22 @@ class WorldConfig:
 
         def positive(name: str) -> None:
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not math.isfinite(v)
+                or v <= 0
+            ):
                 raise ValueError(f"WorldConfig.{name} must be a finite number > 0, got {v!r}")
 
         def nonneg(name: str) -> None:
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not math.isfinite(v)
+                or v < 0
+            ):
                 raise ValueError(f"WorldConfig.{name} must be a finite number >= 0, got {v!r}")
 
         def integer(name: str, minimum: int) -> None:
@@ -157,32 +175,69 @@ class WorldConfig:
 
         def interval(name: str, allow_zero: bool = False) -> None:
             v = getattr(self, name)
-            if len(v) != 2 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v):
-                raise ValueError(f"WorldConfig.{name} must be a (min, max) pair of finite numbers, got {v!r}")
+            if len(v) != 2 or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                for x in v
+            ):
+                raise ValueError(
+                    f"WorldConfig.{name} must be a (min, max) pair of finite numbers, got {v!r}"
+                )
             lo, hi = v
             if (lo < 0 if allow_zero else lo <= 0) or hi < lo:
                 raise ValueError(f"WorldConfig.{name} must satisfy 0 < min <= max, got {v!r}")
 
         def probs(name: str, n: int) -> None:
             v = getattr(self, name)
-            if len(v) != n or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x >= 0 for x in v):
-                raise ValueError(f"WorldConfig.{name} must be {n} finite probabilities >= 0, got {v!r}")
+            if len(v) != n or not all(
+                isinstance(x, (int, float))
+                and not isinstance(x, bool)
+                and math.isfinite(x)
+                and x >= 0
+                for x in v
+            ):
+                raise ValueError(
+                    f"WorldConfig.{name} must be {n} finite probabilities >= 0, got {v!r}"
+                )
             if abs(sum(v) - 1.0) > 1e-9:
                 raise ValueError(f"WorldConfig.{name} must sum to 1, got {v!r} (sum {sum(v)})")
 
-        for name in ("arena_width", "arena_height", "wall_thickness", "robot_radius",
-                     "robot_start_distance", "leader_radius", "leader_speed_min",
-                     "leader_speed_max", "leader_turn_max", "leader_substep", "lidar_range",
-                     "sweep_tolerance"):
+        for name in (
+            "arena_width",
+            "arena_height",
+            "wall_thickness",
+            "robot_radius",
+            "robot_start_distance",
+            "leader_radius",
+            "leader_speed_min",
+            "leader_speed_max",
+            "leader_turn_max",
+            "leader_substep",
+            "lidar_range",
+            "sweep_tolerance",
+        ):
             positive(name)
-        for name in ("robot_start_clearance", "leader_margin", "leader_yield_margin", "leader_yield_patience"):
+        for name in (
+            "robot_start_clearance",
+            "leader_margin",
+            "leader_yield_margin",
+            "leader_yield_patience",
+        ):
             nonneg(name)
         if self.level not in (0, 1, 2) or isinstance(self.level, bool):
             raise ValueError(f"WorldConfig.level must be 0, 1 or 2, got {self.level!r}")
-        if len(self.num_obstacles) != 3 or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in self.num_obstacles):
-            raise ValueError(f"WorldConfig.num_obstacles must be 3 integers >= 0, got {self.num_obstacles!r}")
-        if len(self.obstacle_gap) != 3 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in self.obstacle_gap):
-            raise ValueError(f"WorldConfig.obstacle_gap must be 3 finite numbers, got {self.obstacle_gap!r}")
+        if len(self.num_obstacles) != 3 or not all(
+            isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in self.num_obstacles
+        ):
+            raise ValueError(
+                f"WorldConfig.num_obstacles must be 3 integers >= 0, got {self.num_obstacles!r}"
+            )
+        if len(self.obstacle_gap) != 3 or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+            for x in self.obstacle_gap
+        ):
+            raise ValueError(
+                f"WorldConfig.obstacle_gap must be 3 finite numbers, got {self.obstacle_gap!r}"
+            )
         passage = 2.0 * (self.leader_radius + self.leader_margin)
         if self.obstacle_gap[self.level] <= passage:
             raise ValueError(
@@ -191,8 +246,15 @@ class WorldConfig:
             )
         probs("obstacle_kind_probs", 3)
         probs("leader_model_probs", 3)
-        for name in ("box_size", "wall_length", "wall_width", "circle_radius", "leader_leg_length",
-                     "leader_pause", "leader_reverse_length"):
+        for name in (
+            "box_size",
+            "wall_length",
+            "wall_width",
+            "circle_radius",
+            "leader_leg_length",
+            "leader_pause",
+            "leader_reverse_length",
+        ):
             interval(name)
         integer("placement_attempts", 1)
         integer("leader_history", 1)
@@ -208,8 +270,12 @@ class WorldConfig:
                 f"WorldConfig.leader_speed_min ({self.leader_speed_min}) must be <= leader_speed_max ({self.leader_speed_max})"
             )
         if self.leader_mix not in ("per_leg", "per_episode"):
-            raise ValueError(f"WorldConfig.leader_mix must be 'per_leg' or 'per_episode', got {self.leader_mix!r}")
-        need = 2.0 * (self.leader_radius + self.leader_margin + self.robot_start_distance + self.robot_radius)
+            raise ValueError(
+                f"WorldConfig.leader_mix must be 'per_leg' or 'per_episode', got {self.leader_mix!r}"
+            )
+        need = 2.0 * (
+            self.leader_radius + self.leader_margin + self.robot_start_distance + self.robot_radius
+        )
         if min(self.arena_width, self.arena_height) <= need:
             raise ValueError(
                 f"WorldConfig.arena_width/arena_height must exceed {need} m to fit the leader and the robot start"
@@ -225,4 +291,3 @@ class WorldConfig:
     def gap(self) -> float:
         """Minimum bounding-circle gap at this level [m]."""
         return float(self.obstacle_gap[self.level])
-

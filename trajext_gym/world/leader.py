@@ -73,7 +73,9 @@ class Leader:
     (recent positions at the substep times, oldest first).
     """
 
-    def __init__(self, config: WorldConfig, clear_path: Callable[[FloatArray, FloatArray], bool]) -> None:
+    def __init__(
+        self, config: WorldConfig, clear_path: Callable[[FloatArray, FloatArray], bool]
+    ) -> None:
         self.config = config
         self._clear = clear_path
         self.radius = float(config.leader_radius)
@@ -98,17 +100,29 @@ class Leader:
         self.model = LEADER_MODELS[0]
         self._cur = 0
         #: the leader keeps this centre distance [m] from the robot when it yields
-        self.yield_reach = float(config.robot_radius + config.leader_radius + config.leader_yield_margin)
+        self.yield_reach = float(
+            config.robot_radius + config.leader_radius + config.leader_yield_margin
+        )
         self._waited = 0.0  # [s] waited in a row for the robot
         self._yielding = False  # the last substep of the last advance was a wait
 
     # -- setup -----------------------------------------------------------------------------
-    def reset(self, position: FloatArray, heading: float, rng: np.random.Generator, time: float = 0.0) -> None:
+    def reset(
+        self, position: FloatArray, heading: float, rng: np.random.Generator, time: float = 0.0
+    ) -> None:
         """Place the leader at ``position`` [m] facing ``heading`` [rad] at ``time`` [s]; plan from ``rng``."""
         self._rng = rng
         self.time = float(time)
         self._window_start = self.time
-        for lst in (self._legs_t0, self._legs_t1, self._legs_p0, self._legs_v, self._legs_kind, self._legs_model, self._legs_heading):
+        for lst in (
+            self._legs_t0,
+            self._legs_t1,
+            self._legs_p0,
+            self._legs_v,
+            self._legs_kind,
+            self._legs_model,
+            self._legs_heading,
+        ):
             lst.clear()
         self._arrays = None
         self._heading = float(heading)
@@ -156,7 +170,14 @@ class Leader:
         """Planned legs still in memory: ``(t0, t1, start position, velocity, kind)``."""
         return [
             (a, b, np.array(p), np.array(v), k)
-            for a, b, p, v, k in zip(self._legs_t0, self._legs_t1, self._legs_p0, self._legs_v, self._legs_kind, strict=True)
+            for a, b, p, v, k in zip(
+                self._legs_t0,
+                self._legs_t1,
+                self._legs_p0,
+                self._legs_v,
+                self._legs_kind,
+                strict=True,
+            )
         ]
 
     # -- motion -----------------------------------------------------------------------------
@@ -177,7 +198,9 @@ class Leader:
             raise ValueError(f"step_leader duration must be finite and > 0, got {duration}")
         n = round(duration / sub)
         if n < 1 or abs(n * sub - duration) > 1e-9 * max(1.0, duration):
-            raise ValueError(f"step_leader duration {duration} s must be a multiple of leader_substep {sub} s")
+            raise ValueError(
+                f"step_leader duration {duration} s must be a multiple of leader_substep {sub} s"
+            )
         return n
 
     def _times(self, n: int) -> FloatArray:
@@ -334,8 +357,16 @@ class Leader:
             # standing keeps the heading of the last moving leg: the one split, else the one before
             heading = self._legs_heading[i] if split or i == 0 else self._legs_heading[i - 1]
             if split:  # split leg i at t_a
-                self._insert_leg(i + 1, t_a, self._legs_t1[i], p, self._legs_v[i], self._legs_kind[i],
-                                 model, heading)
+                self._insert_leg(
+                    i + 1,
+                    t_a,
+                    self._legs_t1[i],
+                    p,
+                    self._legs_v[i],
+                    self._legs_kind[i],
+                    model,
+                    heading,
+                )
                 self._legs_t1[i] = t_a
                 i += 1
             self._insert_leg(i, t_a, t_a + wait, p, (0.0, 0.0), YIELD, model, heading)
@@ -346,8 +377,17 @@ class Leader:
         self._end_t += wait
         self._arrays = None
 
-    def _insert_leg(self, k: int, t0: float, t1: float, p0: tuple[float, float], v: tuple[float, float],
-                    kind: str, model: str, heading: float) -> None:
+    def _insert_leg(
+        self,
+        k: int,
+        t0: float,
+        t1: float,
+        p0: tuple[float, float],
+        v: tuple[float, float],
+        kind: str,
+        model: str,
+        heading: float,
+    ) -> None:
         self._legs_t0.insert(k, t0)
         self._legs_t1.insert(k, t1)
         self._legs_p0.insert(k, p0)
@@ -366,13 +406,23 @@ class Leader:
         i = self._leg_index(t_a)
         model = self._legs_model[i]
         keep = i + 1 if self._legs_t0[i] < t_a - _EPS_T else i
-        if keep == 0:  # the plan starts at t_a: keep a zero-length yield leg so the window is covered
+        if (
+            keep == 0
+        ):  # the plan starts at t_a: keep a zero-length yield leg so the window is covered
             self._legs_t0[0] = self._legs_t1[0] = t_a
             self._legs_p0[0] = (float(pos[0]), float(pos[1]))
             self._legs_v[0] = (0.0, 0.0)
             self._legs_kind[0] = YIELD
             keep = 1
-        for lst in (self._legs_t0, self._legs_t1, self._legs_p0, self._legs_v, self._legs_kind, self._legs_model, self._legs_heading):
+        for lst in (
+            self._legs_t0,
+            self._legs_t1,
+            self._legs_p0,
+            self._legs_v,
+            self._legs_kind,
+            self._legs_model,
+            self._legs_heading,
+        ):
             del lst[keep:]
         self._legs_t1[-1] = t_a
         self._cur = min(self._cur, keep - 1)
@@ -394,7 +444,9 @@ class Leader:
             spread = min(0.5 * math.pi, 0.5 * cfg.leader_turn_max * (1.0 + attempt / 4.0))
             heading = away + (2.0 * float(u[0]) - 1.0) * spread
             length = (lo + (hi - lo) * float(u[1])) * 0.5 ** (attempt // 8)
-            speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(u[2])
+            speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(
+                u[2]
+            )
             if self._try_leg(heading, length, speed, WALK, model):
                 break
         self._waited = 0.0
@@ -459,20 +511,34 @@ class Leader:
         while drop + 1 < len(self._legs_t1) and self._legs_t1[drop] < t_keep:
             drop += 1
         if drop:
-            for lst in (self._legs_t0, self._legs_t1, self._legs_p0, self._legs_v, self._legs_kind, self._legs_model, self._legs_heading):
+            for lst in (
+                self._legs_t0,
+                self._legs_t1,
+                self._legs_p0,
+                self._legs_v,
+                self._legs_kind,
+                self._legs_model,
+                self._legs_heading,
+            ):
                 del lst[:drop]
             self._cur = max(0, self._cur - drop)
             self._arrays = None
 
     def _draw_model(self, rng: np.random.Generator) -> str:
         u = float(rng.random())
-        return LEADER_MODELS[min(int(np.searchsorted(self._cum_models, u, side="right")), len(LEADER_MODELS) - 1)]
+        return LEADER_MODELS[
+            min(int(np.searchsorted(self._cum_models, u, side="right")), len(LEADER_MODELS) - 1)
+        ]
 
     def _ensure_planned(self, t: float) -> None:
         while self._end_t < t:
             rng = self._rng
             assert rng is not None
-            model = self._episode_model if self.config.leader_mix == "per_episode" else self._draw_model(rng)
+            model = (
+                self._episode_model
+                if self.config.leader_mix == "per_episode"
+                else self._draw_model(rng)
+            )
             self._walk_leg(rng, model)
             if model == "stop_and_go":
                 lo, hi = self.config.leader_pause
@@ -480,7 +546,9 @@ class Leader:
             elif model == "reversal":
                 self._reverse_leg(rng, model)
 
-    def _add_leg(self, duration: float, velocity: tuple[float, float], kind: str, model: str) -> None:
+    def _add_leg(
+        self, duration: float, velocity: tuple[float, float], kind: str, model: str
+    ) -> None:
         p0 = self._end_pos
         t0 = self._end_t
         t1 = t0 + duration
@@ -511,7 +579,9 @@ class Leader:
     def _fallback(self, rng: np.random.Generator, model: str) -> None:
         """Walk back along the previous moving leg (clear by construction), else pause 1 s."""
         cfg = self.config
-        speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(rng.random())
+        speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(
+            rng.random()
+        )
         if self._last_move is None:
             self._add_leg(1.0, (0.0, 0.0), PAUSE, model)
             return
@@ -535,7 +605,9 @@ class Leader:
             heading = self._heading + (2.0 * float(u[0]) - 1.0) * spread
             lo, hi = cfg.leader_leg_length
             length = (lo + (hi - lo) * float(u[1])) * 0.5 ** (attempt // 8)
-            speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(u[2])
+            speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(
+                u[2]
+            )
             if self._try_leg(heading, length, speed, WALK, model):
                 return
         self._fallback(rng, model)
@@ -547,7 +619,9 @@ class Leader:
             heading = self._heading + math.pi + (2.0 * float(u[0]) - 1.0) * _REVERSE_JITTER
             lo, hi = cfg.leader_reverse_length
             length = (lo + (hi - lo) * float(u[1])) * 0.5 ** (attempt // 4)
-            speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(u[2])
+            speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(
+                u[2]
+            )
             if self._try_leg(heading, length, speed, REVERSE, model):
                 return
         self._fallback(rng, model)

@@ -108,12 +108,14 @@ class Obstacle:
             half = 0.5 * self.size[0]
             return np.array([[cx - half * ux, cy - half * uy], [cx + half * ux, cy + half * uy]])
         hw, hh = 0.5 * self.size[0], 0.5 * self.size[1]
-        return np.array([
-            [cx - hw * ux - hh * vx, cy - hw * uy - hh * vy],
-            [cx + hw * ux - hh * vx, cy + hw * uy - hh * vy],
-            [cx + hw * ux + hh * vx, cy + hw * uy + hh * vy],
-            [cx - hw * ux + hh * vx, cy - hw * uy + hh * vy],
-        ])
+        return np.array(
+            [
+                [cx - hw * ux - hh * vx, cy - hw * uy - hh * vy],
+                [cx + hw * ux - hh * vx, cy + hw * uy - hh * vy],
+                [cx + hw * ux + hh * vx, cy + hw * uy + hh * vy],
+                [cx - hw * ux + hh * vx, cy - hw * uy + hh * vy],
+            ]
+        )
 
 
 def generate_layout(config: WorldConfig, rng: np.random.Generator) -> list[Obstacle]:
@@ -131,18 +133,32 @@ def generate_layout(config: WorldConfig, rng: np.random.Generator) -> list[Obsta
         return []
     n = config.placement_attempts * wanted
     u = rng.random((n, 6))
-    kind = np.minimum(np.searchsorted(np.cumsum(config.obstacle_kind_probs), u[:, 0], side="right"), 2)
+    kind = np.minimum(
+        np.searchsorted(np.cumsum(config.obstacle_kind_probs), u[:, 0], side="right"), 2
+    )
 
     def lerp(bounds: tuple[float, float], x: FloatArray) -> FloatArray:
         return bounds[0] + (bounds[1] - bounds[0]) * x
 
     is_box, is_wall = kind == 0, kind == 1
-    size_a = np.where(is_box, lerp(config.box_size, u[:, 1]),
-                      np.where(is_wall, lerp(config.wall_length, u[:, 1]), 2.0 * lerp(config.circle_radius, u[:, 1])))
-    size_b = np.where(is_box, lerp(config.box_size, u[:, 2]),
-                      np.where(is_wall, lerp(config.wall_width, u[:, 2]), size_a))
+    size_a = np.where(
+        is_box,
+        lerp(config.box_size, u[:, 1]),
+        np.where(
+            is_wall, lerp(config.wall_length, u[:, 1]), 2.0 * lerp(config.circle_radius, u[:, 1])
+        ),
+    )
+    size_b = np.where(
+        is_box,
+        lerp(config.box_size, u[:, 2]),
+        np.where(is_wall, lerp(config.wall_width, u[:, 2]), size_a),
+    )
     angle = np.where(kind == 2, 0.0, math.pi * u[:, 3])
-    rb = np.where(is_box, 0.5 * np.hypot(size_a, size_b), np.where(is_wall, 0.5 * (size_a + size_b), 0.5 * size_a))
+    rb = np.where(
+        is_box,
+        0.5 * np.hypot(size_a, size_b),
+        np.where(is_wall, 0.5 * (size_a + size_b), 0.5 * size_a),
+    )
     gap = config.gap
     lo = rb + gap
     xs = lo + (config.arena_width - 2.0 * lo) * u[:, 4]
@@ -150,8 +166,12 @@ def generate_layout(config: WorldConfig, rng: np.random.Generator) -> list[Obsta
     fits = (config.arena_width - lo >= lo) & (config.arena_height - lo >= lo)
     accepted = _accept_greedy(xs, ys, rb, fits, gap, wanted)
     return [
-        Obstacle(OBSTACLE_KINDS[int(kind[j])], (float(xs[j]), float(ys[j])), float(angle[j]),
-                 (float(size_a[j]), float(size_b[j])))
+        Obstacle(
+            OBSTACLE_KINDS[int(kind[j])],
+            (float(xs[j]), float(ys[j])),
+            float(angle[j]),
+            (float(size_a[j]), float(size_b[j])),
+        )
         for j in accepted
     ]
 
@@ -160,8 +180,9 @@ _CHUNK = 128
 _SURE = 1e-9  # relative margin on squared distances: outside it numpy decides, inside math.hypot
 
 
-def _accept_greedy(xs: FloatArray, ys: FloatArray, rb: FloatArray, fits: NDArray[np.bool_], gap: float,
-                   wanted: int) -> list[int]:
+def _accept_greedy(
+    xs: FloatArray, ys: FloatArray, rb: FloatArray, fits: NDArray[np.bool_], gap: float, wanted: int
+) -> list[int]:
     """Indices accepted by the greedy scan of :func:`generate_layout`, in order.
 
     The scan accepts candidate j (if it ``fits``) when ``math.hypot(x_j - x_i, y_j - y_i) >=
@@ -181,7 +202,7 @@ def _accept_greedy(xs: FloatArray, ys: FloatArray, rb: FloatArray, fits: NDArray
     start, size = 0, 8
     while start < cand.shape[0]:
         # small chunks first (most obstacles are accepted early, pairs inside a chunk are scalar)
-        ch = cand[start:start + size]
+        ch = cand[start : start + size]
         start += size
         size = min(2 * size, _CHUNK)
         m0 = len(acc)
@@ -224,7 +245,9 @@ def _accept_greedy(xs: FloatArray, ys: FloatArray, rb: FloatArray, fits: NDArray
     return acc
 
 
-def add_to_space(space: pymunk.Space, obstacles: list[Obstacle], config: WorldConfig) -> list[pymunk.Shape]:
+def add_to_space(
+    space: pymunk.Space, obstacles: list[Obstacle], config: WorldConfig
+) -> list[pymunk.Shape]:
     """Add the arena walls, then the obstacles in list order, to ``space``'s static body.
 
     Arena walls are thick segments lying outside the interior ``[0, W] x [0, H]``, their inner
@@ -277,12 +300,20 @@ def thick_segment_query(
     ``bb_query`` of the segment's box grown by ``radius``, then each shape's own
     ``segment_query`` (exact, radius-aware) decides. Returns the hit with the smallest alpha.
     """
-    bb = pymunk.BB(min(a[0], b[0]) - radius, min(a[1], b[1]) - radius,
-                   max(a[0], b[0]) + radius, max(a[1], b[1]) + radius)
+    bb = pymunk.BB(
+        min(a[0], b[0]) - radius,
+        min(a[1], b[1]) - radius,
+        max(a[0], b[0]) + radius,
+        max(a[1], b[1]) + radius,
+    )
     best: pymunk.SegmentQueryInfo | None = None
     for shape in space.bb_query(bb, shape_filter):
         info = shape.segment_query(a, b, radius)
-        if info is not None and info.shape is not None and (best is None or info.alpha < best.alpha):
+        if (
+            info is not None
+            and info.shape is not None
+            and (best is None or info.alpha < best.alpha)
+        ):
             best = info
     return best
 
@@ -312,12 +343,25 @@ class Geometry:
     and :meth:`clearance` analytically; the sweep checks it on its samples (convex arena).
     """
 
-    def __init__(self, obstacles: list[Obstacle], width: float, height: float,
-                 grid_margin: float = 0.5, grid_cell: float = 0.5) -> None:
+    def __init__(
+        self,
+        obstacles: list[Obstacle],
+        width: float,
+        height: float,
+        grid_margin: float = 0.5,
+        grid_cell: float = 0.5,
+    ) -> None:
         self.width = float(width)
         self.height = float(height)
-        if not (math.isfinite(grid_margin) and grid_margin >= 0.0 and math.isfinite(grid_cell) and grid_cell > 0.0):
-            raise ValueError(f"grid_margin must be finite >= 0 and grid_cell finite > 0, got {grid_margin}, {grid_cell}")
+        if not (
+            math.isfinite(grid_margin)
+            and grid_margin >= 0.0
+            and math.isfinite(grid_cell)
+            and grid_cell > 0.0
+        ):
+            raise ValueError(
+                f"grid_margin must be finite >= 0 and grid_cell finite > 0, got {grid_margin}, {grid_cell}"
+            )
         self.kinds: tuple[str, ...] = tuple(ob.kind for ob in obstacles)
         edges: list[list[float]] = []
         discs: list[list[float]] = []
@@ -342,7 +386,17 @@ class Geometry:
                 discs.append([float(a[0]), float(a[1]), r, float(i)])
                 discs.append([float(b[0]), float(b[1]), r, float(i)])
                 d = b - a
-                caps.append([float(a[0]), float(a[1]), float(d[0]), float(d[1]), r, float(i), 1.0 / float(d @ d)])
+                caps.append(
+                    [
+                        float(a[0]),
+                        float(a[1]),
+                        float(d[0]),
+                        float(d[1]),
+                        r,
+                        float(i),
+                        1.0 / float(d @ d),
+                    ]
+                )
             else:
                 discs.append([cx, cy, ob.radius, float(i)])
         self.edges = np.asarray(edges, dtype=np.float64).reshape(-1, _E_COLS)
@@ -351,24 +405,50 @@ class Geometry:
         self.boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
         self.caps = np.asarray(caps, dtype=np.float64).reshape(-1, 7)
         # circles (for point clearance): the discs that are not capsule caps
-        circ = [row for row, ob in ((d, obstacles[int(d[3])]) for d in discs) if ob.kind == "circle"]
+        circ = [
+            row for row, ob in ((d, obstacles[int(d[3])]) for d in discs) if ob.kind == "circle"
+        ]
         self.circles = np.asarray(circ, dtype=np.float64).reshape(-1, 4)
         self._finish(obstacles)
         # lidar table: the arena's inner faces (normals into the arena, extended beyond the
         # corners) then the obstacle edges offset by their radius, rows
         # [Ax, Ay, R0x, R0y, C, bounding-circle x, y, radius]
         w, h, x = self.width, self.height, 1.0
-        arena = [((w + x, 0.0), (-(w + 2 * x), 0.0)), ((w, h + x), (0.0, -(h + 2 * x))),
-                 ((-x, h), (w + 2 * x, 0.0)), ((0.0, -x), (0.0, h + 2 * x))]
+        arena = [
+            ((w + x, 0.0), (-(w + 2 * x), 0.0)),
+            ((w, h + x), (0.0, -(h + 2 * x))),
+            ((-x, h), (w + 2 * x, 0.0)),
+            ((0.0, -x), (0.0, h + 2 * x)),
+        ]
         fan = []
         for (px, py), (ex, ey) in arena:
-            fan.append([ey, -ex, -py, px, px * ey - py * ex, px + 0.5 * ex, py + 0.5 * ey,
-                        0.5 * math.hypot(ex, ey)])
+            fan.append(
+                [
+                    ey,
+                    -ex,
+                    -py,
+                    px,
+                    px * ey - py * ex,
+                    px + 0.5 * ex,
+                    py + 0.5 * ey,
+                    0.5 * math.hypot(ex, ey),
+                ]
+            )
         e = self.edges
         for row in e:
             off = row[6]
-            fan.append([row[11], row[12], row[14] + off * row[16], row[15] + off * row[17], row[13] + off * row[18],
-                        row[8], row[9], row[10]])
+            fan.append(
+                [
+                    row[11],
+                    row[12],
+                    row[14] + off * row[16],
+                    row[15] + off * row[17],
+                    row[13] + off * row[18],
+                    row[8],
+                    row[9],
+                    row[10],
+                ]
+            )
         self._fan = np.asarray(fan, dtype=np.float64)
         self._fan_a = np.ascontiguousarray(self._fan[:, 0:2])
         self._fan_ar = np.concatenate([self._fan[:, 0:2], self._fan[:, 2:4]])
@@ -382,7 +462,9 @@ class Geometry:
         self._round_r = np.concatenate([self.discs[:, 2], np.zeros(self.verts.shape[0])])
         self._round_id = np.concatenate([self.discs[:, 3], self.verts[:, 2]])
         self._fan_owner = np.concatenate([np.full(4, -1, dtype=np.int64), e[:, 7].astype(np.int64)])
-        self._fan_cache: dict[float, tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]] = {}
+        self._fan_cache: dict[
+            float, tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]
+        ] = {}
         self._build_grid(obstacles, float(grid_margin), float(grid_cell))
 
     @staticmethod
@@ -394,10 +476,27 @@ class Geometry:
         n = (e1 / length, -e0 / length)
         mid0, mid1 = 0.5 * (a0 + b0), 0.5 * (a1 + b1)
         ax, ay = e1, -e0
-        return [a0, a1, e0, e1, n[0], n[1], r, float(idx),
-                mid0, mid1, 0.5 * length + r,
-                ax, ay, a0 * ax + a1 * ay, -a1, a0,
-                e0 / length, e1 / length, length]
+        return [
+            a0,
+            a1,
+            e0,
+            e1,
+            n[0],
+            n[1],
+            r,
+            float(idx),
+            mid0,
+            mid1,
+            0.5 * length + r,
+            ax,
+            ay,
+            a0 * ax + a1 * ay,
+            -a1,
+            a0,
+            e0 / length,
+            e1 / length,
+            length,
+        ]
 
     @property
     def n_obstacles(self) -> int:
@@ -415,10 +514,19 @@ class Geometry:
             "caps": self.caps[:, 5].astype(np.int64),
             "circles": self.circles[:, 3].astype(np.int64),
         }
-        self._all = Primitives(self.edges, self.discs, self.verts, self.boxes, self.caps, self.circles)
+        self._all = Primitives(
+            self.edges, self.discs, self.verts, self.boxes, self.caps, self.circles
+        )
         self._bound_r2 = (self.bound_r + 1e-9) ** 2
-        self._empty = {name: np.zeros((0, arr.shape[1])) for name, arr in
-                       (("verts", self.verts), ("boxes", self.boxes), ("caps", self.caps), ("circles", self.circles))}
+        self._empty = {
+            name: np.zeros((0, arr.shape[1]))
+            for name, arr in (
+                ("verts", self.verts),
+                ("boxes", self.boxes),
+                ("caps", self.caps),
+                ("circles", self.circles),
+            )
+        }
 
     def _build_grid(self, obstacles: list[Obstacle], margin: float, cell: float) -> None:
         """Occupancy grid of the obstacles' bounding circles grown by ``margin`` [m], as a summed
@@ -447,8 +555,12 @@ class Geometry:
                 lo[0], hi[-1] = -np.inf, np.inf
                 edges.append((lo, hi))
             (xlo, xhi), (ylo, yhi) = edges
-            gx = np.maximum(np.maximum(xlo[None, :] - c[:, 0:1], c[:, 0:1] - xhi[None, :]), 0.0)  # (n_obs, nx)
-            gy = np.maximum(np.maximum(ylo[None, :] - c[:, 1:2], c[:, 1:2] - yhi[None, :]), 0.0)  # (n_obs, ny)
+            gx = np.maximum(
+                np.maximum(xlo[None, :] - c[:, 0:1], c[:, 0:1] - xhi[None, :]), 0.0
+            )  # (n_obs, nx)
+            gy = np.maximum(
+                np.maximum(ylo[None, :] - c[:, 1:2], c[:, 1:2] - yhi[None, :]), 0.0
+            )  # (n_obs, ny)
             meets = gx[:, :, None] ** 2 + gy[:, None, :] ** 2 <= (reach * reach)[:, None, None]
             counts = meets.sum(axis=0)
             table[1:, 1:] = counts.cumsum(axis=0).cumsum(axis=1)
@@ -495,8 +607,14 @@ class Geometry:
         """The edges and discs of the ``near`` obstacles (all :meth:`cast` uses when not inflated)."""
         o = self._owners
         e = self._empty
-        return Primitives(self.edges[near[o["edges"]]], self.discs[near[o["discs"]]], e["verts"], e["boxes"],
-                          e["caps"], e["circles"])
+        return Primitives(
+            self.edges[near[o["edges"]]],
+            self.discs[near[o["discs"]]],
+            e["verts"],
+            e["boxes"],
+            e["caps"],
+            e["circles"],
+        )
 
     def select(self, lo: FloatArray, hi: FloatArray, margin: float) -> Primitives | None:
         """Primitives of the obstacles whose bounding circle comes within ``margin`` [m] of the
@@ -527,7 +645,9 @@ class Geometry:
         return self._all
 
     # -- point clearance -------------------------------------------------------------------
-    def clearance(self, points: FloatArray, arena: bool = True, prims: Primitives | None = None) -> tuple[FloatArray, NDArray[np.int64]]:
+    def clearance(
+        self, points: FloatArray, arena: bool = True, prims: Primitives | None = None
+    ) -> tuple[FloatArray, NDArray[np.int64]]:
         """Signed distance [m] from each point ``(N, 2)`` to the nearest obstacle (negative inside).
 
         With ``arena`` the distance to the arena boundary counts too (negative outside). Returns
@@ -562,7 +682,10 @@ class Geometry:
             d = np.hypot(px - c[:, 0], py - c[:, 1]) - c[:, 2]
             self._take_min(d, c[:, 3], best, idx)
         if arena:
-            d = np.minimum(np.minimum(p[:, 0], self.width - p[:, 0]), np.minimum(p[:, 1], self.height - p[:, 1]))
+            d = np.minimum(
+                np.minimum(p[:, 0], self.width - p[:, 0]),
+                np.minimum(p[:, 1], self.height - p[:, 1]),
+            )
             closer = d < best
             best = np.where(closer, d, best)
             idx = np.where(closer, ARENA, idx)
@@ -602,10 +725,10 @@ class Geometry:
             # row layout: see module comment; A = (ey, -ex) = |e| n, so dot(d, A) = |e| dot(d, n)
             a = e[:, _A]
             off = e[:, 6] + inflate
-            c = e[:, _C] + off * e[:, _L]            # dot(p0 + off n, A)
+            c = e[:, _C] + off * e[:, _L]  # dot(p0 + off n, A)
             r0 = e[:, _R0] + off[:, None] * e[:, _U]  # rot90(p0 + off n) = (-py, px)
-            tn = c[:, None] - a @ ot                  # (M, K) = cross(p0 - o, e)
-            den = a @ dt                              # cross(d, e) < 0: moving against n
+            tn = c[:, None] - a @ ot  # (M, K) = cross(p0 - o, e)
+            den = a @ dt  # cross(d, e) < 0: moving against n
             sn = r0 @ dt - (origins[:, 0] * deltas[:, 1] - origins[:, 1] * deltas[:, 0])
             ok = (den < 0.0) & (tn <= 0.0) & (tn >= den) & (sn <= 0.0) & (sn >= den)
             if ok.any():
@@ -617,23 +740,40 @@ class Geometry:
                 idx = np.where(closer, e[j, 7].astype(np.int64), idx)
         if prims is None:
             if self._round_c.shape[0] and inflate > 0.0:
-                self._cast_discs(origins, deltas, self._round_c, self._round_r + inflate, self._round_id, best, idx)
+                self._cast_discs(
+                    origins,
+                    deltas,
+                    self._round_c,
+                    self._round_r + inflate,
+                    self._round_id,
+                    best,
+                    idx,
+                )
             elif pr.discs.shape[0]:
                 dd = pr.discs
-                self._cast_discs(origins, deltas, dd[:, 0:2], dd[:, 2] + inflate, dd[:, 3], best, idx)
+                self._cast_discs(
+                    origins, deltas, dd[:, 0:2], dd[:, 2] + inflate, dd[:, 3], best, idx
+                )
             return best, idx
         if pr.discs.shape[0]:
             dd = pr.discs
             self._cast_discs(origins, deltas, dd[:, 0:2], dd[:, 2] + inflate, dd[:, 3], best, idx)
         if inflate > 0.0 and pr.verts.shape[0]:
             v = pr.verts
-            self._cast_discs(origins, deltas, v[:, 0:2], np.full(v.shape[0], inflate), v[:, 2], best, idx)
+            self._cast_discs(
+                origins, deltas, v[:, 0:2], np.full(v.shape[0], inflate), v[:, 2], best, idx
+            )
         return best, idx
 
     @staticmethod
     def _cast_discs(
-        origins: FloatArray, deltas: FloatArray, centers: FloatArray, rr: FloatArray, ids: FloatArray,
-        best: FloatArray, idx: NDArray[np.int64],
+        origins: FloatArray,
+        deltas: FloatArray,
+        centers: FloatArray,
+        rr: FloatArray,
+        ids: FloatArray,
+        best: FloatArray,
+        idx: NDArray[np.int64],
     ) -> None:
         dt = deltas.T
         qa = np.einsum("ij,ij->i", deltas, deltas)  # (K,)
@@ -655,7 +795,9 @@ class Geometry:
         best[closer] = tj[closer]
         idx[closer] = ids[j[closer]].astype(np.int64)
 
-    def _fan_tables(self, length: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]:
+    def _fan_tables(
+        self, length: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]:
         """Culling and casting tables of :meth:`cast_fan_t` for rays of ``length`` [m] (cached).
 
         ``lin (2M + P, 4)``: rows dotted with ``(ox, oy, 1, |o|^2)`` give, for the M fan edges,
@@ -678,11 +820,21 @@ class Geometry:
         zero, one = np.zeros(m), np.ones(m)
         tn_rows = length * np.stack([-a[:, 0], -a[:, 1], c, zero], axis=1)
         line_rows = np.stack([a[:, 0], a[:, 1], -c - length * elen, zero], axis=1)
-        circ_rows = np.stack([-2.0 * bc[:, 0], -2.0 * bc[:, 1], (bc * bc).sum(axis=1) - (br + length) ** 2, one], axis=1)
+        circ_rows = np.stack(
+            [-2.0 * bc[:, 0], -2.0 * bc[:, 1], (bc * bc).sum(axis=1) - (br + length) ** 2, one],
+            axis=1,
+        )
         cull_rows = np.concatenate([line_rows[:4], circ_rows[4:]])  # rows 0-3: the arena's faces
         dc, dr = self._disc_c, self._disc_r
-        disc_rows = np.stack([-2.0 * dc[:, 0], -2.0 * dc[:, 1], (dc * dc).sum(axis=1) - (dr + length) ** 2,
-                              np.ones(dc.shape[0])], axis=1)
+        disc_rows = np.stack(
+            [
+                -2.0 * dc[:, 0],
+                -2.0 * dc[:, 1],
+                (dc * dc).sum(axis=1) - (dr + length) ** 2,
+                np.ones(dc.shape[0]),
+            ],
+            axis=1,
+        )
         lin = np.ascontiguousarray(np.concatenate([tn_rows, cull_rows, disc_rows]))
         etab = np.zeros((m, 2, 3))
         etab[:, 0, 0:2] = a
@@ -726,7 +878,7 @@ class Geometry:
         lin, etab, dtab, rl2, m = self._fan_tables(length)
         v = lin @ np.array([ox, oy, 1.0, ox * ox + oy * oy])
         tn = v[:m]  # length * tn
-        keep = (tn < 0.0) & (v[m:2 * m] <= 0.0)
+        keep = (tn < 0.0) & (v[m : 2 * m] <= 0.0)
         tn = tn[keep]
         if tn.shape[0]:
             # rows [A, -1e-300; R0 - rot90(o), 0]: den = cross(d, e) (< 0), sn = dot(R0 - rot90(o), d)
@@ -737,7 +889,7 @@ class Geometry:
             out = np.minimum.reduce(np.where(ok, tn[:, None] / den, np.inf), axis=0)
         else:
             out = np.full(dirs.shape[1], np.inf)
-        keep_d = v[2 * m:] <= 0.0
+        keep_d = v[2 * m :] <= 0.0
         if np.count_nonzero(keep_d):
             # rows [c - o; rot90(c - o)]: nqb = -dot(rel, d) (> 0 moving towards), cr = cross
             x = (dtab[keep_d] - np.array([[ox, oy], [-oy, ox]])).reshape(-1, 2) @ dirs[0:2]

@@ -145,15 +145,24 @@ class World:
             obstacles = list(obstacles)
             for i, ob in enumerate(obstacles):
                 if not isinstance(ob, Obstacle) or ob.kind not in ("box", "wall", "circle"):
-                    raise ValueError(f"obstacles[{i}] must be an Obstacle of kind box/wall/circle, got {ob!r}")
+                    raise ValueError(
+                        f"obstacles[{i}] must be an Obstacle of kind box/wall/circle, got {ob!r}"
+                    )
                 c = np.asarray(ob.center, dtype=np.float64)
                 if not (np.all(np.isfinite(c)) and min(ob.size) > 0 and math.isfinite(ob.angle)):
-                    raise ValueError(f"obstacles[{i}] has a non-finite centre/angle or a size <= 0: {ob!r}")
+                    raise ValueError(
+                        f"obstacles[{i}] has a non-finite centre/angle or a size <= 0: {ob!r}"
+                    )
         # the grid margin covers the sweep's inflated robot radius and the leader's margin, so
         # clear sweeps skip the arrays and open leader legs skip pymunk
-        geometry = Geometry(obstacles, cfg.arena_width, cfg.arena_height,
-                            grid_margin=max(cfg.robot_radius + cfg.sweep_tolerance,
-                                            cfg.leader_radius + cfg.leader_margin + 1e-6))
+        geometry = Geometry(
+            obstacles,
+            cfg.arena_width,
+            cfg.arena_height,
+            grid_margin=max(
+                cfg.robot_radius + cfg.sweep_tolerance, cfg.leader_radius + cfg.leader_margin + 1e-6
+            ),
+        )
         need_robot = cfg.robot_radius + cfg.robot_start_clearance
         need_leader = cfg.leader_radius + cfg.leader_margin + 1e-6
         if start is not None:
@@ -206,8 +215,12 @@ class World:
             heading = 2.0 * math.pi * float(u[2])
             direction = np.array([math.cos(heading), math.sin(heading)])
             if start is None:
-                leader = np.array([need_leader + (w - 2 * need_leader) * float(u[0]),
-                                   need_leader + (h - 2 * need_leader) * float(u[1])])
+                leader = np.array(
+                    [
+                        need_leader + (w - 2 * need_leader) * float(u[0]),
+                        need_leader + (h - 2 * need_leader) * float(u[1]),
+                    ]
+                )
                 robot = leader - dist * direction
             else:
                 robot = start
@@ -241,8 +254,13 @@ class World:
         x0, x1 = (ax, bx) if ax <= bx else (bx, ax)
         y0, y1 = (ay, by) if ay <= by else (by, ay)
         m = r + 1e-6
-        if (x0 >= m and y0 >= m and x1 <= geom.width - m and y1 <= geom.height - m
-                and geom.clear_box(x0, y0, x1, y1, m)):
+        if (
+            x0 >= m
+            and y0 >= m
+            and x1 <= geom.width - m
+            and y1 <= geom.height - m
+            and geom.clear_box(x0, y0, x1, y1, m)
+        ):
             return True
         return thick_segment_query(space, (ax, ay), (bx, by), r, _SCENE_FILTER) is None
 
@@ -260,7 +278,10 @@ class World:
         if self._dirty:
             lp = self._leader.position
             self._leader_body.position = (float(lp[0]), float(lp[1]))
-            self._leader_body.velocity = (float(self._leader.velocity[0]), float(self._leader.velocity[1]))
+            self._leader_body.velocity = (
+                float(self._leader.velocity[0]),
+                float(self._leader.velocity[1]),
+            )
             rp = self._robot_position
             self._robot_body.position = (float(rp[0]), float(rp[1]))
             self._space.reindex_shapes_for_body(self._leader_body)
@@ -345,16 +366,24 @@ class World:
         lp = self.leader.position
         return math.hypot(float(p[0] - lp[0]), float(p[1] - lp[1]))
 
-    def leader_contact(self, robot_positions: ArrayLike, leader_positions: ArrayLike | None = None) -> bool:
+    def leader_contact(
+        self, robot_positions: ArrayLike, leader_positions: ArrayLike | None = None
+    ) -> bool:
         """True if the robot disc touches the leader disc at any of the paired positions.
 
         ``robot_positions`` ``(N, 2)`` (or ``(2,)``); ``leader_positions`` the same shape, default
         the leader's current position for every row.
         """
         r = np.asarray(robot_positions, dtype=np.float64).reshape(-1, 2)
-        lp = self.leader.position if leader_positions is None else np.asarray(leader_positions, dtype=np.float64).reshape(-1, 2)
+        lp = (
+            self.leader.position
+            if leader_positions is None
+            else np.asarray(leader_positions, dtype=np.float64).reshape(-1, 2)
+        )
         if leader_positions is not None and lp.shape != r.shape:
-            raise ValueError(f"leader_positions shape {lp.shape} must match robot_positions {r.shape}")
+            raise ValueError(
+                f"leader_positions shape {lp.shape} must match robot_positions {r.shape}"
+            )
         d = r - lp
         reach = self.config.robot_radius + self.config.leader_radius
         if d.shape[0] == 0:
@@ -444,7 +473,9 @@ class World:
         """:meth:`line_of_sight` answered by a pymunk segment query (reference implementation)."""
         pa = _as_point(a, "a")
         pb = _as_point(b, "b")
-        info = self.space.segment_query_first((float(pa[0]), float(pa[1])), (float(pb[0]), float(pb[1])), 0.0, _OBSTACLE_FILTER)
+        info = self.space.segment_query_first(
+            (float(pa[0]), float(pa[1])), (float(pb[0]), float(pb[1])), 0.0, _OBSTACLE_FILTER
+        )
         return info is None
 
     # -- lidar ----------------------------------------------------------------------------------------
@@ -498,7 +529,9 @@ class World:
         return out
 
     # -- collision sweep ------------------------------------------------------------------------------
-    def _chords(self, coeffs: FloatArray, tau_a: float, tau_b: float, radius: float) -> tuple[FloatArray, FloatArray, float]:
+    def _chords(
+        self, coeffs: FloatArray, tau_a: float, tau_b: float, radius: float
+    ) -> tuple[FloatArray, FloatArray, float]:
         """Sample times ``(N+1,)``, positions ``(K, N+1, 2)`` and the inflated radius for a sweep.
 
         The curve stays within ``A h^2 / 8`` of each chord of time step ``h``, where ``A`` bounds
@@ -543,8 +576,9 @@ class World:
         pts = np.matmul(vander, coeffs)  # (K, N+1, 2)
         return taus, pts, inflated
 
-    def _sweep_local(self, coeffs: FloatArray, tau_a: float, tau_b: float,
-                     radius: float) -> tuple[FloatArray, FloatArray, NDArray[np.int64]] | None:
+    def _sweep_local(
+        self, coeffs: FloatArray, tau_a: float, tau_b: float, radius: float
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.int64]] | None:
         """Per candidate: first clear-until local time (inf = clear), point there, obstacle index;
         None when every candidate is clear."""
         geom = self._require()
@@ -563,12 +597,19 @@ class World:
         near = geom.near(lo, hi, rr)
         if arena_clear and near is None:
             return None
-        chord_hit = np.full(k, n + 1, dtype=np.int64)  # index of the first chord (sample) in contact
+        chord_hit = np.full(
+            k, n + 1, dtype=np.int64
+        )  # index of the first chord (sample) in contact
         what = np.full(k, -2, dtype=np.int64)
         if not arena_clear:
             # first sample in contact with the boundary (convex arena: a chord between two inside
             # samples stays inside), so the chord before it is the first one in contact
-            bad = (pts[..., 0] < rr) | (pts[..., 0] > w - rr) | (pts[..., 1] < rr) | (pts[..., 1] > h - rr)
+            bad = (
+                (pts[..., 0] < rr)
+                | (pts[..., 0] > w - rr)
+                | (pts[..., 1] < rr)
+                | (pts[..., 1] > h - rr)
+            )
             j = np.argmax(bad, axis=1)
             has = bad[np.arange(k), j]
             chord_hit = np.where(has, np.maximum(j - 1, 0), chord_hit)
@@ -599,8 +640,13 @@ class World:
         points = pts[np.arange(k), ci]
         return t_clear, points, what
 
-    def sweep(self, segment: PolySegment, t_start: float | None = None, t_end: float | None = None,
-              radius: float | None = None) -> SweepHit | None:
+    def sweep(
+        self,
+        segment: PolySegment,
+        t_start: float | None = None,
+        t_end: float | None = None,
+        radius: float | None = None,
+    ) -> SweepHit | None:
         """First contact of a disc (default the robot's radius) moving along ``segment`` over
         ``[t_start, t_end]`` (default the whole segment) with an obstacle or the arena boundary.
 
@@ -623,20 +669,32 @@ class World:
         return SweepHit(t=t, point=point.copy(), what=what, obstacle=index)
 
     @staticmethod
-    def _interval(segment: PolySegment, t_start: float | None, t_end: float | None) -> tuple[float, float]:
+    def _interval(
+        segment: PolySegment, t_start: float | None, t_end: float | None
+    ) -> tuple[float, float]:
         if not isinstance(segment, PolySegment):
             raise ValueError(f"segment must be a PolySegment, got {type(segment).__name__}")
         a = segment.t0 if t_start is None else float(t_start)
         b = segment.t_end if t_end is None else float(t_end)
         eps = 1e-9 * max(1.0, abs(segment.t_end))
-        if not (math.isfinite(a) and math.isfinite(b)) or a < segment.t0 - eps or b > segment.t_end + eps or not b > a:
+        if (
+            not (math.isfinite(a) and math.isfinite(b))
+            or a < segment.t0 - eps
+            or b > segment.t_end + eps
+            or not b > a
+        ):
             raise ValueError(
                 f"sweep interval [{a}, {b}] must satisfy t0={segment.t0} <= t_start < t_end <= t_end={segment.t_end}"
             )
         return a, b
 
-    def sweep_pymunk(self, segment: PolySegment, t_start: float | None = None, t_end: float | None = None,
-                     radius: float | None = None) -> SweepHit | None:
+    def sweep_pymunk(
+        self,
+        segment: PolySegment,
+        t_start: float | None = None,
+        t_end: float | None = None,
+        radius: float | None = None,
+    ) -> SweepHit | None:
         """:meth:`sweep` answered by pymunk thick-segment queries, one per chord (reference).
 
         Same chords and inflated radius as :meth:`sweep`; each chord is a thick-segment query
@@ -659,7 +717,9 @@ class World:
     def _shape_index(self, shape: pymunk.Shape) -> int:
         return self._shape_index_map.get(id(shape), ARENA)
 
-    def sweep_batch(self, coeffs: ArrayLike, t0: float, duration: float, radius: float | None = None) -> FloatArray:
+    def sweep_batch(
+        self, coeffs: ArrayLike, t0: float, duration: float, radius: float | None = None
+    ) -> FloatArray:
         """Batched :meth:`sweep` of K candidate segments ``coeffs (K, n+1, 2)`` (local time from
         ``t0``) over ``[t0, t0 + duration]``.
 
@@ -674,7 +734,9 @@ class World:
         t0 = float(t0)
         duration = float(duration)
         if not (math.isfinite(t0) and math.isfinite(duration) and duration > 0.0):
-            raise ValueError(f"t0 must be finite and duration finite and > 0, got t0={t0}, duration={duration}")
+            raise ValueError(
+                f"t0 must be finite and duration finite and > 0, got t0={t0}, duration={duration}"
+            )
         if c.shape[0] == 0:
             return np.zeros(0)
         res = self._sweep_local(c, 0.0, duration, self._radius(radius))
@@ -687,7 +749,9 @@ class World:
         over the whole segment, ``()`` otherwise."""
         return ("collision",) if self.sweep(segment) is not None else ()
 
-    def validate_batch(self, coeffs: ArrayLike, t0: float, duration: float) -> list[tuple[str, ...]]:
+    def validate_batch(
+        self, coeffs: ArrayLike, t0: float, duration: float
+    ) -> list[tuple[str, ...]]:
         """Batched :meth:`validator` over candidate coefficients ``(K, n+1, 2)``."""
         t = self.sweep_batch(coeffs, t0, duration)
         return [("collision",) if math.isfinite(x) else () for x in t.tolist()]
