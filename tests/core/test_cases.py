@@ -30,11 +30,17 @@ def test_initial_segment_waypoints_and_rest() -> None:
 
 
 def test_initial_segment_max_speed() -> None:
-    ts = np.linspace(0.0, 4.0, 400_001)
-    speed = np.linalg.norm(INITIAL_SEGMENT.velocity(ts), axis=1)
-    i = int(np.argmax(speed))
-    assert ts[i] == pytest.approx(8.0 / 3.0, abs=1e-4)
-    assert speed[i] == pytest.approx(0.178, abs=5e-4)
+    # Eq. 27 by hand: x = t^3/40 - 3t^4/640, so v = 3t^2/40 - 3t^3/160 and a = 3t/20 - 9t^2/160,
+    # which vanishes at t = 8/3 s, where v = 8/45 m/s (PAPER_NOTES rounds it to 0.178 m/s)
+    ts = np.linspace(0.0, 4.0, 4001)
+    vel = INITIAL_SEGMENT.velocity(ts)
+    np.testing.assert_allclose(vel[:, 0], 3 * ts**2 / 40 - 3 * ts**3 / 160, rtol=0.0, atol=1e-14)
+    np.testing.assert_array_equal(vel[:, 1], 0.0)
+    speed = np.linalg.norm(vel, axis=1)
+    assert speed.max() <= 8.0 / 45.0 + 1e-15
+    assert np.linalg.norm(INITIAL_SEGMENT.velocity(8.0 / 3.0)) == pytest.approx(
+        8.0 / 45.0, abs=1e-15
+    )
     # and it is a maximum of |v|: the acceleration vanishes there
     assert abs(INITIAL_SEGMENT.acceleration(8.0 / 3.0)[0]) < 1e-12
 

@@ -132,14 +132,21 @@ def test_open_field_walk_turns_are_bounded_away_from_walls() -> None:
 def test_position_at_matches_returned_substeps() -> None:
     world = World(level=1)
     world.reset(np.random.default_rng(0))
+    prev = world.leader.position.copy()
+    half = 0.5 * world.config.leader_substep
+    reach = world.config.leader_speed_max * half * (1 + 1e-9)
     for _ in range(20):
         t, p = world.step_leader(2.0)
         assert t.shape == (20,) and p.shape == (20, 2)
         np.testing.assert_allclose(world.leader.position_at(t), p, atol=1e-12)
         np.testing.assert_allclose(world.leader.position, p[-1])
         assert world.time == pytest.approx(t[-1])
-        mid = world.leader.position_at(t[0] - 0.05)
+        # half a substep before the first new substep: within half a substep's walk at the
+        # maximum speed of both neighbouring substep positions
+        mid = world.leader.position_at(t[0] - half)
         assert mid.shape == (2,)
+        assert np.linalg.norm(mid - prev) <= reach and np.linalg.norm(mid - p[0]) <= reach
+        prev = p[-1].copy()
     with pytest.raises(ValueError, match="last advance"):
         world.leader.position_at(world.time + 1.0)
     hist = world.leader.history

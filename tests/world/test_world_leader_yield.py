@@ -211,7 +211,7 @@ def test_yielding_leader_stays_clear_in_the_arena_and_below_max_speed(level: int
         def robot(t: np.ndarray, spots: np.ndarray = spots, world: World = world) -> np.ndarray:
             k = (t // 10.0).astype(int) % spots.shape[0]
             out = spots[k].copy()
-            near = k % 3 == 0  # every third period: stand 0.6 m ahead of the leader
+            near = k % 3 == 0  # every third period: stand 0.9 m ahead of the leader
             if near.any():
                 lp = world.leader.position
                 hd = world.leader.heading

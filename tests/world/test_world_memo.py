@@ -3,9 +3,13 @@ still asks the same thing every step): the remembered answer must be the one a f
 computes, must follow the scene (a reset builds a new one) and must not be corrupted through
 the returned array."""
 
+from typing import Any
+
 import numpy as np
+import pytest
 
 from trajext_gym.world import Obstacle, World
+from trajext_gym.world.obstacles import Geometry
 
 P = (3.0, 3.0)
 
@@ -46,10 +50,23 @@ def test_lidar_memo_is_not_corrupted_through_the_returned_array() -> None:
     assert world.lidar(P, 1.0).tobytes() == expected.tobytes()
 
 
-def test_lidar_memo_tells_signed_zero_headings_apart() -> None:
+def test_lidar_memo_tells_signed_zero_headings_apart(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the ranges at 0.0 and -0.0 come out the same here, so comparing them cannot tell whether
+    # the memo keys on the exact float: count the ray casts instead (a memo hit casts nothing)
+    casts: list[float] = []
+    original = Geometry.cast_fan_t
+
+    def counting(self: Geometry, *args: Any, **kw: Any) -> Any:
+        casts.append(1.0)
+        return original(self, *args, **kw)
+
+    monkeypatch.setattr(Geometry, "cast_fan_t", counting)
     world = _scene(LAYOUT_A)
     world.lidar(P, 0.0)
+    world.lidar(P, 0.0)
+    assert len(casts) == 1  # the repeat was answered from the memo
     neg = world.lidar(P, -0.0)
+    assert len(casts) == 2  # -0.0 is another heading: cast afresh
     assert neg.tobytes() == _scene(LAYOUT_A).lidar(P, -0.0).tobytes()
 
 

@@ -57,8 +57,11 @@ def test_numpy_lidar_equals_pymunk(level: int) -> None:
 def test_lidar_sees_a_known_box_and_the_walls() -> None:
     world = _box_world()
     # robot at (6, 8) facing +x: the box (rotated 0.3 rad, 1.0 x 0.6) is ahead; ray 0 hits its face
+    # by hand, in the box frame the ray leaves (-2 cos 0.3, 2 sin 0.3) at angle -0.3 and meets
+    # the face x = -0.5 (half width) after 2 - 0.5 / cos 0.3 m, at |y| = sin 0.3 * 0.5 / cos 0.3
+    # = 0.155 < 0.3 (half height): inside the face
     ranges = world.lidar((6.0, 8.0), 0.0)
-    assert 1.4 < ranges[0] < 2.0
+    assert ranges[0] == pytest.approx(2.0 - 0.5 / math.cos(0.3), abs=1e-9)
     # facing -x from near the left wall: ray 0 reaches the wall at x = 0
     r = world.lidar((1.0, 6.5), math.pi)
     assert r[0] == pytest.approx(1.0, abs=1e-9)
@@ -140,10 +143,12 @@ def test_sweep_passes_a_clear_segment_and_respects_the_interval() -> None:
 
 def test_sweep_hits_the_arena_wall() -> None:
     world = _box_world()
-    hit = world.sweep(_line((1.0, 5.0), (-1.0, 5.0)))
+    seg = _line((1.0, 5.0), (-1.0, 5.0))
+    hit = world.sweep(seg)
     assert hit is not None and hit.what == "arena" and hit.obstacle == -1
-    # the disc touches x = 0 when its centre reaches x = 0.2, i.e. at t = 1.6 s
-    assert hit.t <= 1.6 + 1e-9
+    # the disc touches x = 0 when its centre reaches x = 0.2, i.e. at t = 1.6 s; the reported
+    # time is no later, and no earlier than the start of the chord holding that contact
+    assert 1.6 - seg.duration / world.config.sweep_min_chords <= hit.t <= 1.6 + 1e-9
 
 
 def _random_segments(world: World, rng: np.random.Generator, n: int) -> list[PolySegment]:
