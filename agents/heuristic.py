@@ -330,6 +330,21 @@ class SearchParams:
         idle_speed: the leader counts as standing below this speed [m/s] ...
         idle_tolerance: ... and the robot as in place when its stop point is within this
             distance of the pursuit target [m]; then it stops voluntarily.
+        leader_margin: a candidate is *safe* when its predicted clearance to the leader is at
+            least ``robot_radius + leader_radius + leader_margin`` [m]; 0 < margin, or ``None``
+            to disable the leader check (the pre-06:30 behaviour).
+        leader_samples: time samples of the candidate's own span ``[t + Δt, t + m·Δt]`` at
+            which the clearance is evaluated.
+        leader_horizon_cap: the constant-velocity leader prediction is frozen after this many
+            seconds from the decision time [s] (the leader turns; beyond a few seconds a
+            straight-line extrapolation is noise).
+        leader_standstill: also predict the leader standing where it is now (it may stop).
+        standstill_slack: the stand-still prediction's clearance counts this much more [m]
+            (i.e. it needs ``leader_margin - standstill_slack`` only: following the leader
+            means driving through where it stands now).
+        brake_when_unsafe: when accepted candidates exist but none is safe, brake (stay at the
+            anchor) unless an accepted one keeps more leader clearance than the anchor (True);
+            else always take the accepted one with the most clearance (False).
     """
 
     budget: int = 64
@@ -343,6 +358,12 @@ class SearchParams:
     stop_to_turn: bool = True
     idle_speed: float = 0.02
     idle_tolerance: float = 0.25
+    leader_margin: float | None = 0.3
+    leader_samples: int = 10
+    leader_horizon_cap: float = 3.0
+    brake_when_unsafe: bool = True
+    leader_standstill: bool = True
+    standstill_slack: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.budget, int) or self.budget < 1:
@@ -356,6 +377,20 @@ class SearchParams:
                 raise ValueError(f"SearchParams.{name} must be > 0, got {getattr(self, name)}")
         if self.clearance_weight < 0 or self.turn_weight < 0:
             raise ValueError("SearchParams.clearance_weight and turn_weight must be >= 0")
+        if self.standstill_slack < 0:
+            raise ValueError(
+                f"SearchParams.standstill_slack must be >= 0, got {self.standstill_slack}"
+            )
+        if self.leader_margin is not None and self.leader_margin < 0:
+            raise ValueError(f"SearchParams.leader_margin must be >= 0, got {self.leader_margin}")
+        if not isinstance(self.leader_samples, int) or self.leader_samples < 2:
+            raise ValueError(
+                f"SearchParams.leader_samples must be an int >= 2, got {self.leader_samples!r}"
+            )
+        if self.leader_horizon_cap <= 0:
+            raise ValueError(
+                f"SearchParams.leader_horizon_cap must be > 0, got {self.leader_horizon_cap}"
+            )
 
 
 class FeasibleSearchDesignator(PursuitDesignator):
@@ -365,14 +400,20 @@ class FeasibleSearchDesignator(PursuitDesignator):
     every ``360/n_angles`` degrees × step lengths ``radii``, plus the hold point) by distance to
     the pursuit target ``W*`` (plus a lidar-clearance penalty), checks the ``budget`` best in one
     ``env.unwrapped.check_waypoints`` call, and designates the best-ranked accepted one. The
-    pursuit waypoint itself is always candidate 0. It stops voluntarily (NONE) when no candidate
-    qualifies, or when the leader stands still and the robot already holds the follow distance —
+    pursuit waypoint itself is always candidate 0. A candidate is *safe* when its step's
+    predicted clearance to the leader (:meth:`leader_clearance`) is at least robot_radius +
+    leader_radius + ``leader_margin``; the best-ranked accepted safe one is designated. When accepted
+    candidates exist but none is safe it brakes: holds at the anchor (NONE with
+    ``stop_action=True``, else the zero action if accepted) unless an accepted candidate keeps
+    more clearance than the anchor does, which it then takes (also when the hold is rejected: it
+    never designates a rejected waypoint while an accepted one was checked). It stops
+    voluntarily (NONE) when no candidate qualifies, or when the leader stands still and the robot already holds the follow distance —
     with the stop-capable action (``stop_action=True``) as the stop component; without it as the
     "hold" waypoint (zero action: stop where the current segment stops) if that one is accepted,
     else the best-ranked candidate (which the environment will reject, i.e. Algorithm 1's STOP).
 
-    After each :meth:`act`, ``last_actions``, ``last_ok`` and ``last_choice`` (index, or -1 for a
-    stop) describe the decision (for tests and plots).
+    After each :meth:`act`, ``last_actions``, ``last_ok``, ``last_clearance`` [m], ``last_safe``
+    and ``last_choice`` (index, or -1 for a stop) describe the decision (for tests and plots).
     """
 
     name = "feasible_search"
@@ -397,6 +438,14 @@ class FeasibleSearchDesignator(PursuitDesignator):
         )
         self.last_ok: NDArray[np.bool_] = np.zeros(0, dtype=bool)
         self.last_choice: int = -1
+        self.last_clearance: FloatArray = np.zeros(0)
+        self.last_safe: NDArray[np.bool_] = np.zeros(0, dtype=bool)
+        margin = self.search.leader_margin
+        self._leader_need = (
+            self.scene.robot_radius + self.scene.leader_radius + margin
+            if margin is not None
+            else -np.inf
+        )
 
     def candidates(self, d: dict[str, FloatArray]) -> tuple[FloatArray, FloatArray]:
         """The ``budget`` best-ranked robot-frame waypoints ``(K, 2)``, best first, and their
@@ -454,27 +503,82 @@ class FeasibleSearchDesignator(PursuitDesignator):
         result = base.check_waypoints(actions)
         ok = np.asarray(result.ok, dtype=bool)
         self.last_actions, self.last_ok = actions, ok
-        if self.config.stop_action and self.search.stop_to_turn and np.any(ok):
+        clear = self.leader_clearance(d, targets)
+        self.last_clearance = clear
+        safe = clear >= self._leader_need
+        usable = ok & safe
+        self.last_safe = safe
+        if self.config.stop_action and self.search.stop_to_turn and np.any(usable):
             # with a NONE available: when the best accepted waypoint misses the target by more
             # than the target's own step, stopping (then restarting from rest, where every
             # direction is reachable) serves better than a long detour
-            best = int(np.argmin(np.where(ok, cost, np.inf)))
+            best = int(np.argmin(np.where(usable, cost, np.inf)))
             miss = float(np.linalg.norm(targets[best] - goal))
             if miss > max(float(np.linalg.norm(goal - d["anchor"])), 0.3):
                 self.last_choice = -1
                 return self._actions(obs, d["anchor"][None, :], stop=True)[0]
-        if np.any(ok):
-            # among the accepted, the best rank plus a preference for curvature margin
+        if np.any(usable):
+            # among the accepted safe ones, the best rank plus a preference for curvature margin
             score = cost + self.search.margin_weight * np.asarray(result.max_curvature) / (
                 self.config.c_max
             )
-            self.last_choice = int(np.argmin(np.where(ok, score, np.inf)))
+            self.last_choice = int(np.argmin(np.where(usable, score, np.inf)))
             return validate_action(actions[self.last_choice], self.action_space)
+        if np.any(ok):
+            # accepted candidates exist but none keeps clear of the predicted leader: brake
+            # (stay at the anchor) unless some accepted candidate keeps more clearance than
+            # the anchor itself does (the leader walking onto the anchor)
+            hold_clear = float(self.leader_clearance(d, d["anchor"][None, :])[0])
+            best = int(np.argmax(np.where(ok, clear, -np.inf)))
+            if clear[best] > hold_clear + 1e-6 or not self.search.brake_when_unsafe:
+                self.last_choice = best
+                return validate_action(actions[best], self.action_space)
+            self.last_choice = -1
+            if self.config.stop_action:
+                return self._actions(obs, d["anchor"][None, :], stop=True)[0]
+            hold = self._hold(obs, d, base)
+            if hold is not None:
+                return hold
+            # the hold point itself is rejected: the clearest accepted one (never a rejected
+            # waypoint while an accepted one was checked)
+            self.last_choice = best
+            return validate_action(actions[best], self.action_space)
         self.last_choice = -1
         if self.config.stop_action:
             return self._actions(obs, d["anchor"][None, :], stop=True)[0]
         hold = self._hold(obs, d, base)
         return hold if hold is not None else validate_action(actions[0], self.action_space)
+
+    def leader_clearance(self, d: dict[str, FloatArray], targets: FloatArray) -> FloatArray:
+        """Predicted minimum robot–leader centre distance [m] for each waypoint ``(K, 2)``.
+
+        The candidate's span ``[t + (m-1)·Δt, t + m·Δt]`` is approximated by the straight step
+        from the anchor to the waypoint at uniform speed (``leader_samples`` times). The leader
+        is predicted two ways from the observation (last seen position and velocity, aged by
+        ``leader_age``): at constant velocity (frozen after ``leader_horizon_cap`` s) and
+        (``leader_standstill``) standing where the constant-velocity guess puts it now; the
+        clearance is the smaller.
+        ``inf`` everywhere when ``leader_margin`` is None or the leader was never seen.
+        """
+        if self.search.leader_margin is None:
+            return np.full(targets.shape[0], np.inf)
+        c = self.config
+        age = float(d["leader_age"][0])
+        n = self.search.leader_samples
+        frac = np.linspace(0.0, 1.0, n)  # (S,)
+        tau = ((c.m - 1) + frac) * c.dt  # seconds from now
+        cap = self.search.leader_horizon_cap
+        vel = d["leader_velocity"]
+        lead = d["leader_position"]
+        cv = lead + vel * np.minimum(tau + age, cap)[:, None]  # (S, 2)
+        now = lead + vel * min(age, cap)  # (2,)
+        anchor = d["anchor"]
+        path = anchor + frac[None, :, None] * (targets - anchor)[:, None, :]  # (K, S, 2)
+        d_cv = np.linalg.norm(path - cv[None, :, :], axis=-1).min(axis=1)
+        d_now = np.linalg.norm(path - now, axis=-1).min(axis=1)
+        if not self.search.leader_standstill:
+            return d_cv
+        return np.minimum(d_cv, d_now + self.search.standstill_slack)
 
     def _hold(
         self, obs: NDArray[np.floating], d: dict[str, FloatArray], base: Any

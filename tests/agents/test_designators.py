@@ -77,28 +77,51 @@ class _RecordingChecks:
 
 @pytest.mark.parametrize("env_id", ["TrajExt/LeaderFollow-v0", "TrajExt/LeaderFollowCluttered-v0"])
 @pytest.mark.parametrize("stop_action", [False, True])
-def test_feasible_search_takes_an_accepted_waypoint_when_one_was_in_budget(
+def test_feasible_search_takes_an_accepted_safe_waypoint_when_one_was_in_budget(
     env_id: str, stop_action: bool
 ) -> None:
+    """The rule: an accepted candidate whose predicted leader clearance reaches the contact
+    distance + ``leader_margin`` (safe) is taken when one was checked; with accepted but no safe
+    ones it brakes at the anchor or takes an accepted one clearer than the anchor; never a
+    rejected waypoint while an accepted one was checked."""
     env = gym.make(env_id, stop_action=stop_action)
     base = env.unwrapped
     recorder = _RecordingChecks(base)
     base.check_waypoints = recorder  # instance attribute shadows the method
     search = agents.make_designator("feasible_search", env)
+    scene = base.config.world_config
+    need = scene.robot_radius + scene.leader_radius + search.search.leader_margin
     obs, _ = env.reset(seed=3)
     search.reset(seed=3)
-    checked_with_accept = rejected_all = 0
+    checked_with_safe = checked_unsafe_only = rejected_all = 0
     for _ in range(80):
         recorder.last_ok = None
         action = search(obs, env)
+        is_stop = stop_action and action[2] > 0
         if recorder.last_ok is not None and recorder.last_ok.any():
-            checked_with_accept += 1
             assert recorder.last_actions.shape[0] <= search.search.budget
-            # a voluntary stop (NONE, stop_action only) or one of the checked candidates the
-            # env accepted ...
             same = np.all(recorder.last_actions == action[None, :], axis=1)
-            is_stop = stop_action and action[2] > 0
-            assert is_stop or (same.any() and recorder.last_ok[same].all())
+            usable = recorder.last_ok & (search.last_clearance >= need)
+            if usable.any():
+                checked_with_safe += 1
+                # a voluntary stop (NONE, stop_action only) or a checked, accepted, safe one
+                assert is_stop or (same.any() and usable[same].all())
+            else:
+                checked_unsafe_only += 1
+                anchor = search.decode(obs)["anchor"]
+                hold_clear = search.leader_clearance(search.decode(obs), anchor[None, :])[0]
+                if not is_stop and search.last_choice >= 0:
+                    # not braking: an accepted candidate clearer than the anchor, or the
+                    # clearest accepted one when holding at the anchor is itself rejected
+                    assert same.any() and recorder.last_ok[same].all()
+                    chosen = search.last_clearance[same].max()
+                    hold = search.codec.target_to_action(
+                        obs, anchor, stop=False if stop_action else None
+                    )
+                    if base.check_waypoint(hold).ok:
+                        assert chosen > hold_clear
+                    else:
+                        assert chosen == search.last_clearance[recorder.last_ok].max()
             # ... and the env agrees when asked alone
             assert base.check_waypoint(action).ok
         elif recorder.last_ok is not None:
@@ -108,7 +131,91 @@ def test_feasible_search_takes_an_accepted_waypoint_when_one_was_in_budget(
             assert not info["restriction_failed"]
         if terminated or truncated:
             obs, _ = env.reset()
-    assert checked_with_accept > 40 and checked_with_accept > 4 * rejected_all
+    assert checked_with_safe > 40 and checked_with_safe > 4 * rejected_all
+
+
+def _decoded(
+    env: gym.Env, search: Any, leader: tuple[float, float], velocity: tuple[float, float]
+) -> dict[str, np.ndarray]:
+    """A decoded observation with the anchor at the robot and the leader at ``leader`` [m]."""
+    obs, _ = env.reset(seed=0)
+    d = search.decode(obs)
+    d["anchor"] = np.zeros(2)
+    d["leader_position"] = np.asarray(leader, dtype=float)
+    d["leader_velocity"] = np.asarray(velocity, dtype=float)
+    d["leader_age"] = np.zeros(1)
+    return d
+
+
+def test_leader_clearance_follows_the_predicted_leader() -> None:
+    env = gym.make("TrajExt/LeaderFollow-v0")
+    search = agents.make_designator("feasible_search", env)
+    targets = np.array([[1.8, 0.0], [-1.0, 0.0], [0.0, 0.0]])
+    # a standing leader 1 m ahead: stepping 1.8 m straight through it touches it (a sample
+    # time falls on it with the default 10 samples), backing off
+    # 1 m ends 2 m away, holding stays 1 m away
+    d = _decoded(env, search, (1.0, 0.0), (0.0, 0.0))
+    np.testing.assert_allclose(search.leader_clearance(d, targets), [0.0, 1.0, 1.0], atol=1e-9)
+    # a leader walking at 1 m/s towards the robot from 5 m: the constant-velocity guess puts
+    # it nearer during the candidate's span, so holding is less clear than standing still
+    c = search.config
+    t_end = min(c.m * c.dt, search.search.leader_horizon_cap)
+    d = _decoded(env, search, (5.0, 0.0), (-1.0, 0.0))
+    hold = search.leader_clearance(d, np.zeros((1, 2)))[0]
+    assert hold == pytest.approx(5.0 - t_end)
+    away = search.leader_clearance(d, np.array([[-1.0, 0.0]]))[0]
+    assert away > hold
+    # the check off: every candidate is safe
+    off = agents.make_designator(
+        "feasible_search", env, params=agents.SearchParams(leader_margin=None)
+    )
+    assert np.all(np.isinf(off.leader_clearance(d, targets)))
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"leader_margin": -0.1},
+        {"leader_samples": 1},
+        {"leader_horizon_cap": 0.0},
+        {"standstill_slack": -1.0},
+    ],
+)
+def test_search_params_reject_bad_leader_settings(bad: dict[str, float]) -> None:
+    name = next(iter(bad))
+    with pytest.raises(ValueError, match=name):
+        agents.SearchParams(**bad)
+
+
+def test_feasible_search_brakes_when_no_accepted_waypoint_is_safe() -> None:
+    env = gym.make("TrajExt/LeaderFollow-v0")
+    base = env.unwrapped
+    # a margin of 100 m: no candidate is ever safe
+    search = agents.make_designator(
+        "feasible_search", env, params=agents.SearchParams(leader_margin=100.0)
+    )
+    obs, _ = env.reset(seed=5)
+    search.reset(seed=5)
+    braked = 0
+    for _ in range(20):
+        action = search(obs, env)
+        d = search.decode(obs)
+        if search.last_ok.any():
+            assert not search.last_safe.any()
+            assert base.check_waypoint(action).ok
+            hold = search.codec.target_to_action(obs, d["anchor"], stop=None)
+            if np.allclose(action, hold):
+                braked += 1
+            elif base.check_waypoint(hold).ok:
+                hold_clear = search.leader_clearance(d, d["anchor"][None, :])[0]
+                assert search.last_clearance[search.last_choice] > hold_clear
+            else:
+                ok_clear = search.last_clearance[search.last_ok]
+                assert search.last_clearance[search.last_choice] == ok_clear.max()
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    assert braked > 0
 
 
 def test_feasible_search_stops_voluntarily_when_nothing_qualifies() -> None:
