@@ -39,6 +39,7 @@ import bisect
 import math
 from collections import deque
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -107,14 +108,9 @@ class Leader:
         self._yielding = False  # the last substep of the last advance was a wait
 
     # -- setup -----------------------------------------------------------------------------
-    def reset(
-        self, position: FloatArray, heading: float, rng: np.random.Generator, time: float = 0.0
-    ) -> None:
-        """Place the leader at ``position`` [m] facing ``heading`` [rad] at ``time`` [s]; plan from ``rng``."""
-        self._rng = rng
-        self.time = float(time)
-        self._window_start = self.time
-        for lst in (
+    def _leg_lists(self) -> tuple[list[Any], ...]:
+        """The parallel per-leg lists (cleared or truncated together)."""
+        return (
             self._legs_t0,
             self._legs_t1,
             self._legs_p0,
@@ -122,7 +118,16 @@ class Leader:
             self._legs_kind,
             self._legs_model,
             self._legs_heading,
-        ):
+        )
+
+    def reset(
+        self, position: FloatArray, heading: float, rng: np.random.Generator, time: float = 0.0
+    ) -> None:
+        """Place the leader at ``position`` [m] facing ``heading`` [rad] at ``time`` [s]; plan from ``rng``."""
+        self._rng = rng
+        self.time = float(time)
+        self._window_start = self.time
+        for lst in self._leg_lists():
             lst.clear()
         self._arrays = None
         self._heading = float(heading)
@@ -414,15 +419,7 @@ class Leader:
             self._legs_v[0] = (0.0, 0.0)
             self._legs_kind[0] = YIELD
             keep = 1
-        for lst in (
-            self._legs_t0,
-            self._legs_t1,
-            self._legs_p0,
-            self._legs_v,
-            self._legs_kind,
-            self._legs_model,
-            self._legs_heading,
-        ):
+        for lst in self._leg_lists():
             del lst[keep:]
         self._legs_t1[-1] = t_a
         self._cur = min(self._cur, keep - 1)
