@@ -534,8 +534,6 @@ class FeasibleSearchDesignator(PursuitDesignator):
                 self.last_choice = best
                 return validate_action(actions[best], self.action_space)
             self.last_choice = -1
-            if self.config.stop_action:
-                return self._actions(obs, d["anchor"][None, :], stop=True)[0]
             hold = self._hold(obs, d, base)
             if hold is not None:
                 return hold
@@ -544,8 +542,6 @@ class FeasibleSearchDesignator(PursuitDesignator):
             self.last_choice = best
             return validate_action(actions[best], self.action_space)
         self.last_choice = -1
-        if self.config.stop_action:
-            return self._actions(obs, d["anchor"][None, :], stop=True)[0]
         hold = self._hold(obs, d, base)
         return hold if hold is not None else validate_action(actions[0], self.action_space)
 

@@ -441,9 +441,7 @@ class Leader:
             spread = min(0.5 * math.pi, 0.5 * cfg.leader_turn_max * (1.0 + attempt / 4.0))
             heading = away + (2.0 * float(u[0]) - 1.0) * spread
             length = (lo + (hi - lo) * float(u[1])) * 0.5 ** (attempt // 8)
-            speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(
-                u[2]
-            )
+            speed = self._draw_speed(float(u[2]))
             if self._try_leg(heading, length, speed, WALK, model):
                 break
         self._waited = 0.0
@@ -575,10 +573,7 @@ class Leader:
 
     def _fallback(self, rng: np.random.Generator, model: str) -> None:
         """Walk back along the previous moving leg (clear by construction), else pause 1 s."""
-        cfg = self.config
-        speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(
-            rng.random()
-        )
+        speed = self._draw_speed(float(rng.random()))
         if self._last_move is None:
             self._add_leg(1.0, (0.0, 0.0), PAUSE, model)
             return
@@ -602,12 +597,15 @@ class Leader:
             heading = self._heading + (2.0 * float(u[0]) - 1.0) * spread
             lo, hi = cfg.leader_leg_length
             length = (lo + (hi - lo) * float(u[1])) * 0.5 ** (attempt // 8)
-            speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(
-                u[2]
-            )
+            speed = self._draw_speed(float(u[2]))
             if self._try_leg(heading, length, speed, WALK, model):
                 return
         self._fallback(rng, model)
+
+    def _draw_speed(self, u: float) -> float:
+        """Leg speed [m/s] from a uniform draw ``u`` in [0, 1)."""
+        cfg = self.config
+        return cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * u
 
     def _reverse_leg(self, rng: np.random.Generator, model: str) -> None:
         cfg = self.config
@@ -616,9 +614,7 @@ class Leader:
             heading = self._heading + math.pi + (2.0 * float(u[0]) - 1.0) * _REVERSE_JITTER
             lo, hi = cfg.leader_reverse_length
             length = (lo + (hi - lo) * float(u[1])) * 0.5 ** (attempt // 4)
-            speed = cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * float(
-                u[2]
-            )
+            speed = self._draw_speed(float(u[2]))
             if self._try_leg(heading, length, speed, REVERSE, model):
                 return
         self._fallback(rng, model)
