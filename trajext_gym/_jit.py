@@ -15,7 +15,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numba
 
@@ -26,4 +26,5 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 def njit(fn: F) -> F:
     """Compile ``fn`` with the project's numba settings (see the module docstring)."""
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)  # type: ignore[no-any-return]
+    # a Dispatcher is called like ``fn``: callers keep ``fn``'s signature
+    return cast(F, numba.njit(cache=True, nogil=True, error_model="numpy")(fn))
