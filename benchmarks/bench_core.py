@@ -192,11 +192,15 @@ def bench_stability(ctx: BenchContext) -> None:
         print(f"  n={n} m={m} {objective:17s} {continuity}  {s.spectral_radius:7.3f}")
 
 
-# ---------------------------------------------------------------------------------------------
-# RESTRICTIONS ENGINEER: add `Restrictions.check` / `check_batch` timings here, and the
-# "solved + checked per second" figure (reuse ctx.waypoints, ctx.segment and the batch figure in
-# ctx.results["batch_solved_per_s"]). Keep this section name ("checks") so the CLI stays stable.
-# ---------------------------------------------------------------------------------------------
+# targets of the compiled restriction check (trajext_gym.core._check_kernel)
+_TARGET_US_CHECK = 10.0  # Restrictions.check of a typical n = 5 segment, incl. the wrapper
+_TARGET_PER_S = 1_000_000  # check_batch at K = 256, solved + checked candidates per second
+
+
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "NOT MET"
+
+
 @section("checks")
 def bench_checks(ctx: BenchContext) -> None:
     """Restriction checks: single ``check`` and the batched solve + check at K = k_batch."""
@@ -206,12 +210,15 @@ def bench_checks(ctx: BenchContext) -> None:
     k = wps.shape[0]
     n_single = max(ctx.number // 20, 100)
     n_batch = max(ctx.number // 100, 30)
+    singles: list[float] = []
+    rates: list[float] = []
     for label, r in [
         ("speed+curvature (default)", Restrictions()),
         ("all four limits", Restrictions(omega_max=1.0, a_max=1.0)),
         ("default, samples=32", Restrictions(samples=32)),
     ]:
         coeffs = s.next_coeffs_batch(seg.coeffs, wps)
+        r.check(seg)  # compile / load the kernels outside the timing
         t_single = time_per_call(lambda r=r: r.check(seg), n_single, ctx.repeats)
         t_check = time_per_call(
             lambda r=r, c=coeffs: r.check_batch(c, s.duration), n_batch, ctx.repeats
@@ -222,11 +229,21 @@ def bench_checks(ctx: BenchContext) -> None:
             ctx.repeats,
         )
         ok = r.check_batch(coeffs, s.duration).ok.mean()
+        singles.append(t_single * 1e6)
+        rates.append(k / t_both)
         print(f"  {label}  ({ok:.0%} of the candidates pass)")
         print(f"    check(segment)                   {t_single * 1e6:8.1f} us")
         print(f"    check_batch, K={k}              {t_check * 1e6:8.1f} us per call")
         print(f"    solved + checked per second      {k / t_both:12,.0f}")
-    ctx.results.update(us_check=t_single * 1e6)
+    ctx.results.update(us_check=singles[0], checked_per_s=rates[0])
+    print(
+        f"  target check <= {_TARGET_US_CHECK:.0f} us: default {singles[0]:.1f} us, all four "
+        f"limits {singles[1]:.1f} us -> {_verdict(max(singles[:2]) <= _TARGET_US_CHECK)}"
+    )
+    print(
+        f"  target solved + checked >= {_TARGET_PER_S:,} /s (K={k}, default): "
+        f"{rates[0]:,.0f} /s -> {_verdict(rates[0] >= _TARGET_PER_S)}"
+    )
     from trajext_gym.core import TrajectoryExtender
 
     ex = TrajectoryExtender(s, Restrictions(), INITIAL_SEGMENT)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -264,12 +265,7 @@ def test_batched_equals_single(kwargs: dict[str, float]) -> None:
         single = r.check(PolySegment(0.0, 4.0, coeffs[i]))
         from_batch = batch.result(i)
         assert isinstance(from_batch, CheckResult)
-        assert single.ok == from_batch.ok
-        assert single.violations == from_batch.violations
-        for field in ("max_speed", "max_curvature", "max_turn_rate", "max_acceleration"):
-            assert getattr(single, field) == pytest.approx(
-                getattr(from_batch, field), rel=1e-12, abs=1e-15
-            )
+        assert single == from_batch  # the same kernel: equal floats
 
 
 def test_batch_results_never_nan() -> None:
@@ -300,7 +296,7 @@ def test_max_speed_matches_brute_force(raw: list[float], duration: float) -> Non
     assert res.speed_error_bound >= 0.0
 
 
-# -- the scalar fast path of check() against the batched check_batch() -------------------------
+# -- check() against check_batch(): one kernel, the same bits ------------------------------------
 _LIMIT_SETS = [
     {},
     {"omega_max": 1.0, "a_max": 0.5},
@@ -310,29 +306,24 @@ _LIMIT_SETS = [
 _FIELDS = ("max_speed", "max_curvature", "max_turn_rate", "max_acceleration")
 
 
+def _bits(x: float) -> bytes:
+    return np.float64(x).tobytes()
+
+
 def _assert_single_matches_batch(r: Restrictions, coeffs: np.ndarray, duration: float) -> None:
-    """check() (scalar path) and check_batch() agree: same verdicts, maxima to the tolerances
-    of the module docstring (1e-12 relative for speed and acceleration, 1e-9 for the turn rate
-    and curvature, whose grid values are ill-conditioned next to a stop), all finite."""
+    """check() and check_batch() run the same compiled per-candidate kernel: the same verdicts,
+    margins and floats bit for bit (module docstring), all finite."""
     batch = r.check_batch(coeffs, duration)
     for i in range(coeffs.shape[0]):
         single = r.check(PolySegment(0.0, duration, coeffs[i]))
         from_batch = batch.result(i)
         assert single.ok == from_batch.ok
         assert single.violations == from_batch.violations
-        assert set(single.margins) == set(from_batch.margins)
-        for name in ("max_speed", "max_acceleration"):
-            assert getattr(single, name) == pytest.approx(
-                getattr(from_batch, name), rel=1e-12, abs=1e-15
-            )
-        assert single.max_turn_rate == pytest.approx(from_batch.max_turn_rate, rel=1e-9, abs=1e-15)
-        # with v_curv = 0 (the literal Eq. 25) the curvature peaks where |v| = 1e-5 m/s at a stop,
-        # where it grows like 1/|v|: a value of ill-conditioned location (see the docstring)
-        rel = 1e-4 if r.v_curv == 0.0 else 1e-9
-        assert single.max_curvature == pytest.approx(from_batch.max_curvature, rel=rel, abs=1e-15)
-        assert single.speed_error_bound == pytest.approx(
-            from_batch.speed_error_bound, rel=1e-9, abs=1e-15
-        )
+        assert list(single.margins) == list(from_batch.margins) == list(r.active_limits())
+        for name in (*_FIELDS, "speed_error_bound"):
+            assert _bits(getattr(single, name)) == _bits(getattr(from_batch, name)), name
+        for name, margin in single.margins.items():
+            assert _bits(margin) == _bits(from_batch.margins[name])
         for name in _FIELDS:
             assert math.isfinite(getattr(single, name))
 
@@ -384,3 +375,28 @@ def test_near_limit_speed_is_settled_exactly_on_both_paths(delta: float) -> None
     assert far.ok
     assert far.speed_error_bound > 0.0
     assert far.max_speed <= 0.3 + 1e-12 <= far.max_speed + far.speed_error_bound + 1e-12
+
+
+def test_check_result_is_a_frozen_dataclass_equal_to_one_built_by_its_constructor() -> None:
+    # check() builds its CheckResult without the dataclass __init__ (a fast path)
+    r = Restrictions(omega_max=1.0)
+    res = r.check(_parabola(0.3, 0.05, 1.7))
+    built = CheckResult(
+        ok=res.ok,
+        max_speed=res.max_speed,
+        max_curvature=res.max_curvature,
+        max_turn_rate=res.max_turn_rate,
+        max_acceleration=res.max_acceleration,
+        violations=res.violations,
+        margins=dict(res.margins),
+        speed_error_bound=res.speed_error_bound,
+    )
+    assert res == built
+    assert repr(res) == repr(built)
+    assert list(res.margins) == ["speed", "curvature", "turn_rate"]
+    assert res.margins["turn_rate"] == 1.0 - res.max_turn_rate
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.ok = False  # type: ignore[misc]
+    # a result's margins are its own (not shared with another check)
+    other = r.check(_parabola(0.3, 0.05, 1.7))
+    assert other.margins is not res.margins
