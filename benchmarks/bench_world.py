@@ -1,15 +1,17 @@
-"""Micro-benchmarks of trajext_gym.world: microseconds per call, numpy vs pymunk in the same run.
+"""Micro-benchmarks of trajext_gym.world: microseconds per call, compiled kernels vs pymunk in the
+same run.
 
 Usage: python benchmarks/bench_world.py [--repeat 2000] [--seed 0]
 
-Prints, for each difficulty level: lidar (numpy fast path vs one pymunk segment query per ray),
+Prints, for each difficulty level: lidar (the compiled kernel vs one pymunk segment query per ray),
 sweep of one committed segment over one decision step (2 s of a 4-s quintic), the same sweep
 through pymunk thick-segment queries, a batched sweep of 16 candidate segments, line of sight
 robot -> leader, step_leader(2.0), collides, reset, and the sum of the per-step calls (leader +
 sweep + lidar + line of sight). The start position is often in the open, so "lidar rnd" and
 "sweep rnd" average the lidar and the 2-s sweep over 50 random free positions (cluttered and
 open, sweeps hitting or not). Timings are the best of 5 rounds (the least disturbed by other
-load on the shared machine); still, run it more than once.
+load on the shared machine); still, run it more than once. A ``target`` row gives the per-call
+budgets of the step's queries (lidar of 32 rays, one sweep, line of sight).
 
 Before/after comparisons: ``PYTHONPATH=<checkout of the old tree> python benchmarks/bench_world.py``
 runs this same script against the old code.
@@ -85,8 +87,8 @@ def bench_level(level: int, seed: int, n: int) -> dict[str, float]:
         for s in rnd_segs:
             world.sweep(s, 0.0, 2.0)
 
-    # lidar and line of sight remember their last query (a standing robot): alternate two
-    # headings / targets so that every timed call computes
+    # alternate two headings / targets (an older version remembered the last query, so that
+    # every timed call computes when this script runs against it)
     heads = [heading, heading + 1e-3]
     lps = [lp, lp + 1e-3]
     flip = [0]
@@ -117,6 +119,10 @@ def bench_level(level: int, seed: int, n: int) -> dict[str, float]:
     return out
 
 
+#: per-call budgets [us] of the queries every env step makes
+TARGETS = {"lidar np": 5.0, "sweep np": 4.0, "los": 2.0}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=2000, help="calls per timing round")
@@ -140,6 +146,7 @@ def main() -> None:
 
     print(f"trajext_gym.world from {tw.__file__}")
     print("level obst " + " ".join(f"{c:>9}" for c in cols) + "   [us per call]")
+    print("target     " + " ".join(f"{TARGETS[c]:9.1f}" if c in TARGETS else " " * 9 for c in cols))
     for level in (0, 1, 2):
         r = bench_level(level, args.seed, args.repeat)
         print(f"{level:>5} {int(r['obstacles']):>4} " + " ".join(f"{r[c]:9.1f}" for c in cols))

@@ -1,5 +1,7 @@
-"""Edge cases of the fast paths: occupancy-grid culling, lidar culling at the range limit,
-sweeps and sight lines grazing obstacles, and the vectorised greedy layout acceptance.
+"""Edge cases of the fast paths: the occupancy grid (the leader's leg check), the kernels'
+bounding-circle culls (lidar at the range limit, rays grazing bounding circles, obstacles behind
+one another), sweeps and sight lines grazing obstacles, and the vectorised greedy layout
+acceptance.
 
 Every fast answer is checked against pymunk or against a direct, independent computation.
 """
@@ -57,11 +59,6 @@ def test_grid_never_clears_a_box_that_is_near_an_obstacle(
     ref = _reference_near(world, lo, hi, margin)
     if geom.clear_box(x, y, x + w, y + h, margin):
         assert not ref.any()
-    near = geom.near(lo, hi, margin)
-    if ref.any():
-        assert near is not None and near.tolist() == ref.tolist()
-    else:
-        assert near is None
 
 
 def test_grid_clears_open_space_and_not_a_touching_box() -> None:
@@ -72,7 +69,6 @@ def test_grid_clears_open_space_and_not_a_touching_box() -> None:
     # a box whose right side is 0.2 + 0.5 - 1e-6 from the centre: near for margin 0.2
     x1 = 8.0 - 0.7 + 1e-6
     assert not geom.clear_box(6.0, 7.9, x1, 8.1, 0.2)
-    assert geom.near(np.array([6.0, 7.9]), np.array([x1, 8.1]), 0.2) is not None
     # beyond the grid's margin the grid never answers
     assert not geom.clear_box(1.0, 1.0, 2.0, 2.0, geom._grid_margin + 0.1)
     assert not geom.clear_box(1.0, 1.0, math.inf, 2.0, 0.0)
@@ -91,7 +87,6 @@ def test_grid_is_conservative_for_obstacles_at_the_arena_border_and_boxes_outsid
     )  # entirely outside the arena, 0.15 m away
     assert _reference_near(world, lo, hi, 0.2).any()
     assert not geom.clear_box(-1.0, 7.5, -0.05, 8.5, 0.2)
-    assert geom.near(lo, hi, 0.2) is not None
 
 
 # -- lidar at the range limit -----------------------------------------------------------------
@@ -138,15 +133,19 @@ def test_lidar_rays_grazing_bounding_circles_and_far_ends_agree_with_pymunk() ->
     assert n > 20
 
 
-def test_cast_fan_matches_the_lidar() -> None:
-    world = _WORLDS[2]
-    p = world.robot_position
-    heading = 0.4
-    deltas = world._lidar_deltas(heading)
-    alpha = world.geometry.cast_fan(p, deltas)
-    np.testing.assert_allclose(
-        L * np.minimum(alpha, 1.0), world.lidar(p, heading), rtol=0.0, atol=1e-12
-    )
+@pytest.mark.parametrize("far_first", [False, True])
+def test_lidar_nearer_obstacle_wins_whatever_the_order(far_first: bool) -> None:
+    """Ray 0 from (3, 8) along +x meets a disc at 1.5 m, then a box at 3 m (both in reach); a
+    disc behind the robot is in reach but not on any forward ray's way."""
+    near = Obstacle("circle", (5.0, 8.0), 0.0, (1.0, 1.0))  # near side at x = 4.5
+    far = Obstacle("box", (6.5, 8.0), 0.0, (1.0, 3.0))  # near face at x = 6
+    behind = Obstacle("circle", (1.5, 8.0), 0.0, (0.6, 0.6))
+    obstacles = [far, behind, near] if far_first else [near, behind, far]
+    world = _scene(obstacles, start=(3.0, 12.0))
+    ranges = world.lidar((3.0, 8.0), 0.0)
+    assert ranges[0] == pytest.approx(1.5, abs=1e-12)
+    assert ranges[16] == pytest.approx(1.5 - 0.3, abs=1e-12)  # ray 16 points back at "behind"
+    np.testing.assert_allclose(ranges, world.lidar_pymunk((3.0, 8.0), 0.0), rtol=0.0, atol=1e-6)
 
 
 # -- sweeps and sight lines grazing an obstacle -----------------------------------------------------
@@ -159,8 +158,8 @@ def _line(a: tuple[float, float], b: tuple[float, float], duration: float = 4.0)
 @pytest.mark.parametrize("bend", [0.0, 0.02])
 def test_sweep_passing_a_disc_at_the_contact_distance(offset: float, bend: float) -> None:
     """A pass whose closest approach is about robot_radius + offset from the disc (straight, or
-    slightly curved so the chords' radius inflation is at work): the grid may not skip it, the
-    verdicts match pymunk, the batch and the exact contact distance."""
+    slightly curved so the chords' radius inflation is at work): the bounding-circle cull may
+    not skip it, the verdicts match pymunk, the batch and the exact contact distance."""
     disc = Obstacle("circle", (8.0, 8.0), 0.0, (1.0, 1.0))
     world = _scene([disc])
     r, tol = world.robot_radius, world.config.sweep_tolerance
@@ -186,9 +185,7 @@ def test_line_of_sight_grazing_a_box(offset: float) -> None:
     world = _scene([box])
     a, b = (7.0, 8.5 + offset), (9.0, 8.5 + offset)
     assert world.line_of_sight(a, b) == world.line_of_sight_pymunk(a, b) == (offset > 0)
-    # a short sight line well clear of the box is decided by the grid alone
-    assert world.geometry.clear_box(2.0, 2.0, 2.5, 2.2, 0.0)
-    assert world.line_of_sight((2.0, 2.0), (2.5, 2.2))
+    assert world.line_of_sight((2.0, 2.0), (2.5, 2.2))  # well clear of the box
 
 
 # -- layout acceptance --------------------------------------------------------------------------
@@ -295,9 +292,6 @@ def test_line_of_sight_past_a_bounding_circle_and_through_it() -> None:
     for a, b, expected in cases:
         assert world.line_of_sight(a, b) == world.line_of_sight_pymunk(a, b) == expected, (a, b)
         assert world.line_of_sight(b, a) == expected
-    near = world.geometry.segment_near(*cases[-2][0], *cases[-2][1])  # the cast decides that one
-    assert near is not None and near.tolist() == [False, True]
-    assert world.geometry.segment_near(6.0, 9.3, 9.0, 12.3) is None
 
 
 def test_leader_contact_touching_and_empty() -> None:

@@ -2,6 +2,7 @@
 
 import itertools
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pymunk
@@ -180,3 +181,178 @@ def test_leader_contact_and_distance() -> None:
     leaders = np.tile(lp, (3, 1))
     assert not world.leader_contact(far, leaders)
     assert world.leader_contact(near, leaders)
+
+
+def _reference_positions(legs: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """The numpy evaluation the kernels replace: the last leg with t0 <= t (else the first)."""
+    t0s, p0s, vs = legs[:, 0], legs[:, 1:3], legs[:, 3:5]
+    i = np.maximum(np.searchsorted(t0s, times, side="right") - 1, 0)
+    return p0s[i] + vs[i] * (times - t0s[i])[:, None]
+
+
+def test_leg_kernels_match_the_numpy_evaluation_bit_for_bit() -> None:
+    from trajext_gym.world._leader_kernels import eval_legs, walk_leg, walk_legs
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        m = int(rng.integers(1, 6))
+        durations = rng.uniform(0.0, 3.0, m)
+        durations[rng.random(m) < 0.3] = 0.0  # zero-length legs (a cut plan keeps one)
+        t0s = 10.0 + np.concatenate([[0.0], np.cumsum(durations[:-1])])
+        legs = np.column_stack([t0s, rng.uniform(0, 16, (m, 2)), rng.uniform(-0.3, 0.3, (m, 2))])
+        t_prev = float(t0s[0] + rng.uniform(-0.5, 2.0))
+        n = int(rng.integers(1, 25))
+        times, pos = np.empty(n), np.empty((n, 2))
+        robot = rng.uniform(0, 16, (n, 2))
+        k0 = walk_legs(legs, t_prev, 0.1, robot, 4.0, times, pos)
+        expected_t = 0.1 * np.arange(1, n + 1, dtype=np.float64) + t_prev
+        expected_t[-1] = t_prev + n * 0.1
+        np.testing.assert_array_equal(times, expected_t)
+        expected = _reference_positions(legs, times)
+        np.testing.assert_array_equal(pos, expected)
+        near = np.flatnonzero(np.sum((expected - robot) ** 2, axis=1) < 4.0)
+        assert k0 == (int(near[0]) if near.size else -1)
+        # any order of times, including before the first leg
+        q = rng.uniform(t0s[0] - 1.0, t0s[-1] + 2.0, 9)
+        out = np.empty((9, 2))
+        eval_legs(legs, q, out)
+        np.testing.assert_array_equal(out, _reference_positions(legs, q))
+        # one leg: the scalar kernel gives the same as the packed one
+        one = legs[:1]
+        t2, p2 = np.empty(n), np.empty((n, 2))
+        k1 = walk_leg(*one[0].tolist(), t_prev, 0.1, robot, 4.0, t2, p2)
+        np.testing.assert_array_equal(p2, _reference_positions(one, times))
+        assert k1 == walk_legs(one, t_prev, 0.1, robot, 4.0, t2, p2)
+    bad = np.zeros((3, 2))
+    bad[1, 0] = np.inf
+    assert walk_legs(legs, 0.0, 0.1, bad, 1.0, np.empty(3), np.empty((3, 2))) == -2
+    # no robot path: no yield test
+    assert walk_legs(legs, 0.0, 0.1, np.zeros((0, 2)), 1e9, np.empty(3), np.empty((3, 2))) == -1
+
+
+def test_leader_contact_matches_the_numpy_reference() -> None:
+    world = World(level=0)
+    world.reset(np.random.default_rng(2))
+    reach2 = (world.config.robot_radius + world.config.leader_radius) ** 2
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        n = int(rng.integers(0, 6))
+        r = world.leader.position + rng.normal(0.0, 0.6, (n, 2))
+        lp = world.leader.position + rng.normal(0.0, 0.3, (n, 2))
+        if n and rng.random() < 0.2:
+            r[int(rng.integers(n)), 0] = np.nan  # a NaN distance: min is NaN, no contact
+        d2 = np.sum((r - lp) ** 2, axis=1)
+        expected = bool(n) and bool(np.minimum.reduce(d2) <= reach2)
+        assert world.leader_contact(r, lp) is expected
+        # the same through the other input forms: lists, Fortran order, a strided view
+        assert world.leader_contact(r.tolist(), lp.tolist()) is expected
+        assert world.leader_contact(np.asfortranarray(r), np.repeat(lp, 2, axis=0)[::2]) is expected
+        d_now = np.sum((r - world.leader.position) ** 2, axis=1)
+        assert world.leader_contact(r) is (bool(n) and bool(np.minimum.reduce(d_now) <= reach2))
+    with pytest.raises(ValueError, match="must match"):
+        world.leader_contact(np.zeros((3, 2)), np.zeros((2, 2)))
+
+
+def test_legs_ending_beyond_a_wall_are_refused_by_the_query_too() -> None:
+    """The leader refuses a leg ending past ``leader_radius + leader_margin`` of a wall without
+    a query; from clear starts the pymunk query refuses every such leg as well."""
+    world = World(level=0)
+    world.reset(np.random.default_rng(1))
+    cfg = world.config
+    w, h = world.arena
+    r = cfg.leader_radius + cfg.leader_margin
+    rng = np.random.default_rng(5)
+    refused = 0
+    for _ in range(400):
+        a = np.array([rng.uniform(r + 1e-6, w - r - 1e-6), rng.uniform(r + 1e-6, h - r - 1e-6)])
+        if not world._leader_clear(a, a):  # the start must be clear
+            continue
+        # an end just past the limit of a random wall (the closest case) or far beyond it
+        past = 1e-6 + (1e-9 if rng.random() < 0.5 else rng.uniform(0.0, 3.0))
+        b = a + rng.uniform(-1.0, 1.0, 2)
+        side = int(rng.integers(4))
+        if side == 0:
+            b[0] = r - past
+        elif side == 1:
+            b[0] = w - r + past
+        elif side == 2:
+            b[1] = r - past
+        else:
+            b[1] = h - r + past
+        assert not world._leader_clear(a, b)
+        refused += 1
+    assert refused > 300
+
+
+def test_a_bad_robot_path_does_not_adopt_the_given_rng() -> None:
+    world = World(level=1)
+    world.reset(np.random.default_rng(0))
+    twin = World(level=1)
+    twin.reset(np.random.default_rng(0))
+    world.step_leader(2.0)
+    twin.step_leader(2.0)
+    for _ in range(2):  # once without planning needed, once after walking to a plan's end
+        with pytest.raises(ValueError, match="finite"):
+            world.step_leader(2.0, np.random.default_rng(99), np.full((20, 2), np.nan))
+        for _ in range(15):  # several new legs are planned: from the stored generator
+            np.testing.assert_array_equal(world.step_leader(2.0)[1], twin.step_leader(2.0)[1])
+
+
+@pytest.mark.parametrize("level", [1, 2])
+def test_the_wall_shortcut_changes_no_leg(level: int) -> None:
+    """Refusing legs that end past a wall without a query gives the walk of the plain query."""
+    runs = []
+    for shortcut in (True, False):
+        world = World(level=level)
+        world.reset(np.random.default_rng(level))
+        leader = world.leader
+        calls = [0]
+        clear = leader._clear
+
+        def counted(
+            a: np.ndarray,
+            b: np.ndarray,
+            clear: Callable[..., bool] = clear,
+            calls: list[int] = calls,
+        ) -> bool:
+            calls[0] += 1
+            return clear(a, b)
+
+        leader._clear = counted
+        if not shortcut:
+            leader._wall_lo, leader._wall_x, leader._wall_y = -np.inf, np.inf, np.inf
+        pos = np.concatenate([world.step_leader(2.0)[1] for _ in range(300)])
+        runs.append((pos, calls[0]))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1] < runs[1][1]  # the shortcut saved queries
+
+
+def test_the_wall_shortcut_refuses_exactly_past_the_documented_limit() -> None:
+    world = World(level=0)
+    world.reset(np.random.default_rng(0))
+    leader = world.leader
+    cfg = world.config
+    w, h = world.arena
+    r = cfg.leader_radius + cfg.leader_margin
+    calls = [0]
+
+    def never(a: np.ndarray, b: np.ndarray) -> bool:
+        calls[0] += 1
+        return False  # refuse, so no leg is added and the leader's end stays put
+
+    leader._clear = never
+    sx, sy = leader._end_pos
+    for target, axis in ((r, 0), (w - r, 0), (r, 1), (h - r, 1)):
+        sign = -1.0 if target == r else 1.0  # past the limit is towards the wall
+        for past, queried in ((-1e-3, True), (0.5e-6, True), (2e-6, False), (1.0, False)):
+            end = target + sign * past
+            start = sx if axis == 0 else sy
+            heading = (
+                (0.0 if end > start else math.pi)
+                if axis == 0
+                else math.copysign(0.5 * math.pi, end - start)
+            )
+            length = abs(end - start)
+            before = calls[0]
+            assert not leader._try_leg(heading, length, 0.3, "walk", "walk")
+            assert (calls[0] > before) is queried, (target, axis, past)

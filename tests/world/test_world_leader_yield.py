@@ -2,6 +2,7 @@
 
 import itertools
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pymunk
@@ -294,3 +295,31 @@ def test_bad_robot_path_raises_and_leaves_state(path: np.ndarray, match: str) ->
 def test_yield_config_validated(key: str, value: object) -> None:
     with pytest.raises(ValueError, match=key):
         World(**{key: value})
+
+
+@pytest.mark.parametrize(("level", "patience"), [(0, 0.5), (2, 0.5), (0, 0.0), (1, 0.0)])
+def test_leg_rows_mirror_the_leg_lists_through_waits_and_replans(
+    level: int, patience: float
+) -> None:
+    """The kernels' leg rows stay equal to the planned legs while the plan is delayed and cut
+    (patience 0: replans at once, also right at the start of the plan)."""
+    world = _world(None, level, 3, leader_yield_patience=patience)
+    leader = world.leader
+    rng = np.random.default_rng(8)
+    replans = [0]
+    replan = leader._replan_away
+
+    def counted(*args: Any) -> None:
+        replans[0] += 1
+        replan(*args)
+
+    leader._replan_away = counted  # type: ignore[method-assign]
+    for k in range(400):
+        if k % 5 == 0 or not patience:  # stand just ahead of the leader
+            lp, hd = leader.position, leader.heading
+            spot = lp + 0.7 * np.array([np.cos(hd), np.sin(hd)])
+        path = np.tile(spot, (3, 1)) + rng.normal(0.0, 0.01, (3, 2))
+        world.step_leader(0.3, robot_path=path)
+        rows = np.array([(a, p[0], p[1], v[0], v[1]) for a, _, p, v, _ in leader.legs])
+        np.testing.assert_array_equal(leader._legs_rows(), rows)
+    assert replans[0] > 5

@@ -4,7 +4,10 @@ The leader moves on *legs* of constant velocity (a pause is a leg of zero veloci
 leg is planned once, when it is needed, and checked once with a pymunk thick-segment query at
 ``leader_radius + leader_margin`` against the obstacles and the arena walls: a leg is only
 accepted when that query finds nothing, so the leader is obstacle-free *by construction* and an
-advance of any duration is a few array operations, not a physics integration.
+advance of any duration is one compiled kernel call (:mod:`trajext_gym.world._leader_kernels`:
+times, positions on the legs and the yield pre-test), not a physics integration. A leg ending
+past an arena wall (by more than 1e-6 m beyond the clearance) is refused without the query,
+which would refuse it too.
 
 Motion models (:data:`~trajext_gym.world.config.LEADER_MODELS`), each a short pattern of legs:
 
@@ -42,8 +45,15 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
+from trajext_gym.world._leader_kernels import (
+    all_finite,
+    eval_legs,
+    min_dist2_at_most,
+    walk_leg,
+    walk_legs,
+)
 from trajext_gym.world.config import LEADER_MODELS, WorldConfig
 
 __all__ = ["Leader"]
@@ -58,6 +68,8 @@ _WALK_TRIES = 16
 _REVERSE_TRIES = 8
 _AWAY_TRIES = 16
 _EPS_T = 1e-9  # [s] time tolerance when matching leg boundaries
+_NO_ROBOT = np.zeros((0, 2))  # the kernels' "no robot path"
+_NO_ROBOT.setflags(write=False)
 
 
 class Leader:
@@ -66,7 +78,8 @@ class Leader:
     Args:
         config: the world configuration (speeds, turn limit, leg lengths, pauses, model mix).
         clear_path: ``clear_path(a, b) -> bool``, True when a disc of radius
-            ``leader_radius + leader_margin`` can move straight from ``a`` to ``b`` [m].
+            ``leader_radius + leader_margin`` can move straight from ``a`` to ``b`` [m]
+            (``(2,)`` arrays); not asked about legs ending past an arena wall.
 
     State (after :meth:`reset`): :attr:`time` [s], :attr:`position` [m], :attr:`velocity`
     [m/s], :attr:`heading` [rad] (of the last moving leg while standing), :attr:`is_standing`,
@@ -80,7 +93,8 @@ class Leader:
         self.config = config
         self._clear = clear_path
         self.radius = float(config.leader_radius)
-        self._cum_models = np.cumsum(config.leader_model_probs)
+        # cumulative model probabilities as floats: bisect_right == searchsorted(side="right")
+        self._cum_models: list[float] = np.cumsum(config.leader_model_probs).tolist()
         self._rng: np.random.Generator | None = None
         self._grid_cache: dict[int, FloatArray] = {}
         self.time = 0.0
@@ -92,7 +106,14 @@ class Leader:
         self._legs_kind: list[str] = []
         self._legs_model: list[str] = []
         self._legs_heading: list[float] = []
-        self._arrays: tuple[FloatArray, FloatArray, FloatArray] | None = None
+        # rows [t0, px, py, vx, vy] of the legs (the kernels' layout): _geo[:_m] mirrors
+        # _legs_t0, _legs_p0 and _legs_v, updated wherever they change
+        self._geo = np.empty((16, 5))
+        self._m = 0
+        self._geo_t0_stale = False  # the t0 column lags _legs_t0 (delays): see _legs_rows
+        self._sub = float(config.leader_substep)
+        self._dur_key: float | None = None  # last valid duration and its substep count
+        self._dur_n = 0
         self._heading = 0.0
         self._episode_model = LEADER_MODELS[0]
         self._history: deque[FloatArray] = deque(maxlen=int(config.leader_history))
@@ -104,6 +125,22 @@ class Leader:
         self.yield_reach = float(
             config.robot_radius + config.leader_radius + config.leader_yield_margin
         )
+        self._reach2 = self.yield_reach * self.yield_reach
+        # (spread [rad], length scale) of each try of a walking / reversal / away leg
+        turn = config.leader_turn_max
+        self._walk_tries = [
+            (min(math.pi, turn * (1.0 + a / 4.0)), 0.5 ** (a // 8)) for a in range(_WALK_TRIES)
+        ]
+        self._reverse_tries = [(_REVERSE_JITTER, 0.5 ** (a // 4)) for a in range(_REVERSE_TRIES)]
+        self._away_tries = [
+            (min(0.5 * math.pi, 0.5 * turn * (1.0 + a / 4.0)), 0.5 ** (a // 8))
+            for a in range(_AWAY_TRIES)
+        ]
+        # a leg ending beyond these [m] reaches into an arena wall (see _try_leg)
+        r_clear = float(config.leader_radius + config.leader_margin)
+        self._wall_lo = r_clear - 1e-6
+        self._wall_x = float(config.arena_width) - r_clear + 1e-6
+        self._wall_y = float(config.arena_height) - r_clear + 1e-6
         self._waited = 0.0  # [s] waited in a row for the robot
         self._yielding = False  # the last substep of the last advance was a wait
 
@@ -129,7 +166,8 @@ class Leader:
         self._window_start = self.time
         for lst in self._leg_lists():
             lst.clear()
-        self._arrays = None
+        self._m = 0
+        self._geo_t0_stale = False
         self._heading = float(heading)
         if self.config.leader_mix == "per_episode":
             self._episode_model = self._draw_model(rng)
@@ -197,8 +235,11 @@ class Leader:
         return self._times(n)
 
     def _substeps(self, duration: float) -> int:
+        if duration == self._dur_key:  # the usual case: the same duration every step
+            return self._dur_n
+        key = duration
         duration = float(duration)
-        sub = self.config.leader_substep
+        sub = self._sub
         if not (math.isfinite(duration) and duration > 0.0):
             raise ValueError(f"step_leader duration must be finite and > 0, got {duration}")
         n = round(duration / sub)
@@ -206,10 +247,12 @@ class Leader:
             raise ValueError(
                 f"step_leader duration {duration} s must be a multiple of leader_substep {sub} s"
             )
+        if type(key) is float:
+            self._dur_key, self._dur_n = key, n
         return n
 
     def _times(self, n: int) -> FloatArray:
-        sub = self.config.leader_substep
+        sub = self._sub
         grid = self._grid_cache.get(n)
         if grid is None:
             grid = sub * np.arange(1, n + 1, dtype=np.float64)
@@ -222,7 +265,7 @@ class Leader:
         self,
         duration: float,
         rng: np.random.Generator | None = None,
-        robot_path: FloatArray | None = None,
+        robot_path: ArrayLike | None = None,
     ) -> tuple[FloatArray, FloatArray]:
         """Walk for ``duration`` seconds (a positive multiple of ``leader_substep``).
 
@@ -233,52 +276,67 @@ class Leader:
         ``robot_path`` (optional): the robot's positions ``(n, 2)`` [m] at those same times
         (see :meth:`substep_times`); the leader then yields to the robot (module docstring).
         A wrong shape or a non-finite value raises ``ValueError`` before anything changes.
+
+        Cost: one compiled kernel (:func:`~trajext_gym.world._leader_kernels.walk_legs`) fills
+        the times and positions and makes the vectorised yield pre-test; legs are planned (and
+        the packed leg array rebuilt) only when the advance runs past the plan.
         """
         n = self._substeps(duration)
         if self._rng is None:
             raise ValueError("Leader.advance called before reset")
-        robot: FloatArray | None = None
+        robot = _NO_ROBOT
         if robot_path is not None:
             robot = np.asarray(robot_path, dtype=np.float64)
             if robot.shape != (n, 2):
                 raise ValueError(
                     f"robot_path must have shape ({n}, 2) (one robot position per leader substep), got {robot.shape}"
                 )
-            if not np.all(np.isfinite(robot)):
+        t_prev = self.time
+        t_new = t_prev + n * self._sub
+        plan = self._end_t < t_new
+        if plan or self._legs_t1[0] < t_prev:
+            # planning and pruning change the state: check the robot path first
+            if robot_path is not None and not all_finite(robot):
                 raise ValueError("robot_path must be finite")
+            if rng is not None:
+                self._rng = rng
+            if plan:
+                self._ensure_planned(t_new)
+            if self._legs_t1[0] < t_prev:
+                self._prune(t_prev)
+        times = np.empty(n)
+        positions = np.empty((n, 2))
+        i = self._cur
+        t0 = self._legs_t0[i]
+        one_leg = self._legs_t1[i] > t_new and t0 <= t_prev  # the current leg, which stays current
+        if one_leg:
+            (px, py), (vx, vy) = self._legs_p0[i], self._legs_v[i]
+            k0 = walk_leg(
+                t0, px, py, vx, vy, t_prev, self._sub, robot, self._reach2, times, positions
+            )
+        else:
+            k0 = walk_legs(
+                self._legs_rows(), t_prev, self._sub, robot, self._reach2, times, positions
+            )
+        if k0 == -2:  # the kernel checked the robot path first: nothing changed
+            raise ValueError("robot_path must be finite")
         if rng is not None:
             self._rng = rng
-        t_prev = self.time
-        t_new = t_prev + n * self.config.leader_substep
-        if self._end_t < t_new:
-            self._ensure_planned(t_new)
-        if self._legs_t1[0] < t_prev:
-            self._prune(t_prev)
-        times = self._times(n)
-        i = self._cur
-        fast = self._legs_t1[i] > t_new and self._legs_t0[i] <= t_prev
-        if fast:  # the whole advance on the current leg, which stays current
-            t0s, p0s, vs = self._arrays if self._arrays is not None else self._leg_arrays()
-            positions = p0s[i] + vs[i] * (times - t0s[i])[:, None]
-        else:
-            positions = self._eval(times)
-        if robot is not None and self._in_reach(positions, robot):
-            positions = self._yield_walk(positions, times, robot, t_prev, t_new)
-        elif fast:
-            self._window_start = t_prev
-            self.time = t_new
-            self._history.append(positions)
-            self.position = positions[-1].copy()
-            if self._yielding:  # moving again: the velocity was zeroed while waiting
-                self._yielding = False
-                self.velocity = vs[i]
-            self._waited = 0.0
-            return times, positions
-        else:
-            self._yielding = False
-            self._waited = 0.0
         self._window_start = t_prev
         self.time = t_new
+        if k0 >= 0:  # a planned substep comes within yield reach: walk them one by one
+            self._yield_walk(positions, times, robot, t_prev, t_new, k0)
+        else:
+            if one_leg:
+                self._history.append(positions)
+                self.position = positions[-1].copy()
+                if self._yielding:  # moving again: the velocity was zeroed while waiting
+                    self._yielding = False
+                    self.velocity = np.array(self._legs_v[i])
+                self._waited = 0.0
+                return times, positions
+            self._yielding = False
+            self._waited = 0.0
         self._history.append(positions)
         self._update_state(positions[-1])
         if self._yielding:
@@ -286,70 +344,79 @@ class Leader:
         return times, positions
 
     # -- yielding ------------------------------------------------------------------------------
-    def _in_reach(self, positions: FloatArray, robot: FloatArray) -> bool:
-        """Vectorised pre-test: does any planned substep position come within yield reach?"""
-        d = positions - robot
-        dd = d * d
-        reach = self.yield_reach
-        return bool(np.minimum.reduce(dd[:, 0] + dd[:, 1]) < reach * reach)
-
     def _yield_walk(
-        self, planned: FloatArray, times: FloatArray, robot: FloatArray, t_prev: float, t_new: float
-    ) -> FloatArray:
-        """Slow path: walk substep by substep from the first one within reach, waiting or replanning."""
-        reach2 = self.yield_reach * self.yield_reach
+        self,
+        positions: FloatArray,
+        times: FloatArray,
+        robot: FloatArray,
+        t_prev: float,
+        t_new: float,
+        k0: int,
+    ) -> None:
+        """Slow path: walk substep by substep from ``k0`` (the first within reach), waiting or
+        replanning.
+
+        ``positions`` (the planned ones) is overwritten in place from row ``k0`` on.
+        """
+        reach2 = self._reach2
         patience = self.config.leader_yield_patience
-        d = planned - robot
-        near = np.flatnonzero(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < reach2)
-        k0 = int(near[0])
-        positions = planned.copy()
         if k0 > 0:  # it moved before coming within reach
             self._waited = 0.0
             self._yielding = False
-        prev = positions[k0 - 1].copy() if k0 > 0 else self.position.copy()
-        t_a = float(times[k0 - 1]) if k0 > 0 else t_prev
-        for j in range(k0, times.shape[0]):
-            t_j = float(times[j])
-            r = robot[j]
-            cand = self._eval1(t_j)
-            if self._blocked(prev, cand, r, reach2) and self._waited >= patience - _EPS_T:
-                self._replan_away(t_a, prev, r, t_new)
-                cand = self._eval1(t_j)
-            if self._blocked(prev, cand, r, reach2):
-                self._delay(t_a, t_j - t_a, prev)
+            px, py = positions[k0 - 1].tolist()
+            t_a = float(times[k0 - 1])
+        else:
+            px, py = self.position.tolist()
+            t_a = t_prev
+        tl = times.tolist()
+        rl = robot.tolist()
+        for j in range(k0, len(tl)):
+            t_j = tl[j]
+            rx, ry = rl[j]
+            cx, cy = self._eval1(t_j)
+            blocked = self._blocked(px, py, cx, cy, rx, ry, reach2)
+            if blocked and self._waited >= patience - _EPS_T:
+                self._replan_away(t_a, (px, py), (rx, ry), t_new)
+                cx, cy = self._eval1(t_j)
+                blocked = self._blocked(px, py, cx, cy, rx, ry, reach2)
+            if blocked:
+                self._delay(t_a, t_j - t_a, (px, py))
                 self._waited += t_j - t_a
                 self._yielding = True
-                cand = prev.copy()
+                cx, cy = px, py
             else:
                 self._waited = 0.0
                 self._yielding = False
-            positions[j] = cand
-            prev = cand
+            positions[j, 0] = cx
+            positions[j, 1] = cy
+            px, py = cx, cy
             t_a = t_j
-        return positions
 
-    def _eval1(self, t: float) -> FloatArray:
+    def _eval1(self, t: float) -> tuple[float, float]:
         """Position [m] at one time ``t`` [s] of the plan (scalar twin of :meth:`_eval`)."""
         k = self._leg_index(t)
         px, py = self._legs_p0[k]
         vx, vy = self._legs_v[k]
         dt = t - self._legs_t0[k]
-        return np.array([px + vx * dt, py + vy * dt])
+        return (px + vx * dt, py + vy * dt)
 
     @staticmethod
-    def _blocked(prev: FloatArray, cand: FloatArray, robot: FloatArray, reach2: float) -> bool:
-        """True if moving ``prev -> cand`` ends within reach of ``robot`` and brings it closer."""
-        dc = (cand[0] - robot[0]) ** 2 + (cand[1] - robot[1]) ** 2
+    def _blocked(
+        px: float, py: float, cx: float, cy: float, rx: float, ry: float, reach2: float
+    ) -> bool:
+        """True if moving ``(px, py) -> (cx, cy)`` ends within reach of the robot ``(rx, ry)``
+        and brings the leader closer to it."""
+        dc = (cx - rx) ** 2 + (cy - ry) ** 2
         if dc >= reach2:
             return False
-        dp = (prev[0] - robot[0]) ** 2 + (prev[1] - robot[1]) ** 2
-        return bool(dc < dp)
+        dp = (px - rx) ** 2 + (py - ry) ** 2
+        return dc < dp
 
     def _leg_index(self, t: float) -> int:
         """Index of the leg holding time ``t`` (the last with ``t0 <= t``)."""
         return max(0, bisect.bisect_right(self._legs_t0, t) - 1)
 
-    def _delay(self, t_a: float, wait: float, pos: FloatArray) -> None:
+    def _delay(self, t_a: float, wait: float, pos: tuple[float, float]) -> None:
         """Hold ``pos`` from ``t_a`` for ``wait`` s: insert (or extend) a yield leg, shift the rest."""
         i = self._leg_index(t_a)
         if i > 0 and self._legs_kind[i - 1] == YIELD and abs(self._legs_t1[i - 1] - t_a) <= _EPS_T:
@@ -379,8 +446,8 @@ class Leader:
         for k in range(shift_from, len(self._legs_t0)):
             self._legs_t0[k] += wait
             self._legs_t1[k] += wait
+        self._geo_t0_stale = True  # re-read from _legs_t0 when the rows are next used
         self._end_t += wait
-        self._arrays = None
 
     def _insert_leg(
         self,
@@ -400,10 +467,19 @@ class Leader:
         self._legs_kind.insert(k, kind)
         self._legs_model.insert(k, model)
         self._legs_heading.insert(k, heading)
+        m = self._m
+        if m == self._geo.shape[0]:
+            self._grow()
+        geo = self._geo
+        geo[k + 1 : m + 1] = geo[k:m]  # numpy copies overlapping ranges correctly
+        geo[k] = (t0, p0[0], p0[1], v[0], v[1])
+        self._m = m + 1
         if k <= self._cur:
             self._cur += 1
 
-    def _replan_away(self, t_a: float, pos: FloatArray, robot: FloatArray, t_new: float) -> None:
+    def _replan_away(
+        self, t_a: float, pos: tuple[float, float], robot: tuple[float, float], t_new: float
+    ) -> None:
         """Cut the plan at ``t_a`` (position ``pos``) and walk a clear leg away from ``robot``."""
         rng = self._rng
         assert rng is not None
@@ -418,12 +494,13 @@ class Leader:
             self._legs_p0[0] = (float(pos[0]), float(pos[1]))
             self._legs_v[0] = (0.0, 0.0)
             self._legs_kind[0] = YIELD
+            self._geo[0] = (t_a, pos[0], pos[1], 0.0, 0.0)
             keep = 1
         for lst in self._leg_lists():
             del lst[keep:]
+        self._m = keep
         self._legs_t1[-1] = t_a
         self._cur = min(self._cur, keep - 1)
-        self._arrays = None
         self._end_pos = (float(pos[0]), float(pos[1]))
         self._end_t = t_a
         self._last_move = None
@@ -434,18 +511,19 @@ class Leader:
                 if dt > 0.0:
                     self._last_move = ((px, py), (px + vx * dt, py + vy * dt))
                     break
-        away = math.atan2(float(pos[1] - robot[1]), float(pos[0] - robot[0]))
-        lo, hi = cfg.leader_leg_length
-        for attempt in range(_AWAY_TRIES):
-            u = rng.random(3)
-            spread = min(0.5 * math.pi, 0.5 * cfg.leader_turn_max * (1.0 + attempt / 4.0))
-            heading = away + (2.0 * float(u[0]) - 1.0) * spread
-            length = (lo + (hi - lo) * float(u[1])) * 0.5 ** (attempt // 8)
-            speed = self._draw_speed(float(u[2]))
-            if self._try_leg(heading, length, speed, WALK, model):
-                break
+        away = math.atan2(pos[1] - robot[1], pos[0] - robot[0])
+        self._try_legs(rng, away, self._away_tries, cfg.leader_leg_length, WALK, model)
         self._waited = 0.0
         self._ensure_planned(t_new)
+
+    def touches(
+        self, points: FloatArray, reach2: float, positions: FloatArray | None = None
+    ) -> bool:
+        """True if a squared centre distance ``<= reach2`` [m^2] occurs between ``points`` and
+        ``positions`` (both float64 ``(N, 2)``, paired by row), or the current :attr:`position`
+        when ``positions`` is None. No rows, or a NaN distance, gives False."""
+        other = self.position[None, :] if positions is None else positions
+        return bool(min_dist2_at_most(points, other, reach2))
 
     def position_at(self, t: float | FloatArray) -> FloatArray:
         """Position [m] at time(s) ``t`` within the last advance ``[time - duration, time]``.
@@ -465,23 +543,29 @@ class Leader:
         return out[0] if scalar else out
 
     # -- internals ---------------------------------------------------------------------------
-    def _leg_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        if self._arrays is None:
-            arrays = (
-                np.asarray(self._legs_t0, dtype=np.float64),
-                np.asarray(self._legs_p0, dtype=np.float64).reshape(-1, 2),
-                np.asarray(self._legs_v, dtype=np.float64).reshape(-1, 2),
-            )
-            for a in arrays:
-                a.setflags(write=False)
-            self._arrays = arrays
-        return self._arrays
+    def _grow(self) -> None:
+        """Double the capacity of the leg rows."""
+        geo = np.empty((2 * self._geo.shape[0], 5))
+        geo[: self._m] = self._geo[: self._m]
+        self._geo = geo
+
+    def _legs_rows(self) -> FloatArray:
+        """The legs as rows ``[t0, px, py, vx, vy]`` ``(m, 5)``, the kernels' layout (a view).
+
+        Kept in step with the leg lists where they change (append, insert, prune, cut); the
+        start times shifted by waits are copied over from ``_legs_t0`` once, here.
+        """
+        m = self._m
+        if self._geo_t0_stale:
+            self._geo[:m, 0] = self._legs_t0
+            self._geo_t0_stale = False
+        return self._geo[:m]
 
     def _eval(self, times: FloatArray) -> FloatArray:
-        t0s, p0s, vs = self._leg_arrays()
-        i = np.searchsorted(t0s, times, side="right") - 1  # <= len - 1 already
-        np.maximum(i, 0, out=i)
-        return p0s[i] + vs[i] * (times - t0s[i])[:, None]
+        """Positions ``(N, 2)`` [m] at the times ``(N,)`` [s] (on the last leg with ``t0 <= t``)."""
+        out = np.empty((times.shape[0], 2))
+        eval_legs(self._legs_rows(), np.ascontiguousarray(times, dtype=np.float64), out)
+        return out
 
     def _update_state(self, position: FloatArray | None = None) -> None:
         t = self.time
@@ -498,7 +582,7 @@ class Leader:
             dt = t - self._legs_t0[i]
             position = np.array([px + vx * dt, py + vy * dt])
         self.position = position.copy()
-        self.velocity = self._leg_arrays()[2][i]
+        self.velocity = np.array(self._legs_v[i])
         self.model = self._legs_model[i]
 
     def _prune(self, t_keep: float) -> None:
@@ -506,24 +590,16 @@ class Leader:
         while drop + 1 < len(self._legs_t1) and self._legs_t1[drop] < t_keep:
             drop += 1
         if drop:
-            for lst in (
-                self._legs_t0,
-                self._legs_t1,
-                self._legs_p0,
-                self._legs_v,
-                self._legs_kind,
-                self._legs_model,
-                self._legs_heading,
-            ):
+            for lst in self._leg_lists():
                 del lst[:drop]
+            m = self._m
+            self._geo[: m - drop] = self._geo[drop:m]
+            self._m = m - drop
             self._cur = max(0, self._cur - drop)
-            self._arrays = None
 
     def _draw_model(self, rng: np.random.Generator) -> str:
         u = float(rng.random())
-        return LEADER_MODELS[
-            min(int(np.searchsorted(self._cum_models, u, side="right")), len(LEADER_MODELS) - 1)
-        ]
+        return LEADER_MODELS[min(bisect.bisect_right(self._cum_models, u), len(LEADER_MODELS) - 1)]
 
     def _ensure_planned(self, t: float) -> None:
         while self._end_t < t:
@@ -553,7 +629,11 @@ class Leader:
         self._legs_v.append(velocity)
         self._legs_kind.append(kind)
         self._legs_model.append(model)
-        self._arrays = None
+        m = self._m
+        if m == self._geo.shape[0]:
+            self._grow()
+        self._geo[m] = (t0, p0[0], p0[1], velocity[0], velocity[1])
+        self._m = m + 1
         end = (p0[0] + velocity[0] * duration, p0[1] + velocity[1] * duration)
         if kind != PAUSE:
             self._last_move = (p0, end)
@@ -563,10 +643,20 @@ class Leader:
         self._end_t = t1
 
     def _try_leg(self, heading: float, length: float, speed: float, kind: str, model: str) -> bool:
+        """Add the leg if ``clear_path`` accepts it.
+
+        A leg whose end lies more than 1e-6 m beyond ``leader_radius + leader_margin`` of an
+        arena wall's inner face (the interior is ``[0, W] x [0, H]``) is refused without the
+        query: from a clear start the thick segment reaches into the wall, so the query would
+        refuse it too (about half of the refused walking tries, each a pymunk query saved).
+        """
         p0 = self._end_pos
         c, s = math.cos(heading), math.sin(heading)
-        end = (p0[0] + length * c, p0[1] + length * s)
-        if not self._clear(np.asarray(p0), np.asarray(end)):
+        ex, ey = p0[0] + length * c, p0[1] + length * s
+        lo = self._wall_lo
+        if ex < lo or ey < lo or ex > self._wall_x or ey > self._wall_y:
+            return False
+        if not self._clear(np.array(p0), np.array((ex, ey))):
             return False
         self._add_leg(length / speed, (speed * c, speed * s), kind, model)
         return True
@@ -589,18 +679,36 @@ class Leader:
             return
         self._add_leg(length / speed, (speed * dx / length, speed * dy / length), REVERSE, model)
 
+    def _try_legs(
+        self,
+        rng: np.random.Generator,
+        base: float,
+        tries: list[tuple[float, float]],
+        lengths: tuple[float, float],
+        kind: str,
+        model: str,
+    ) -> bool:
+        """Draw up to ``len(tries)`` legs until one is clear; True if one was added.
+
+        Try ``k`` draws ``u = rng.random(3)``: heading ``base + (2 u0 - 1) * spread_k``, length
+        ``(lo + (hi - lo) * u1) * scale_k`` with ``(spread_k, scale_k) = tries[k]`` and
+        ``(lo, hi) = lengths``, speed from ``u2`` (:meth:`_draw_speed`).
+        """
+        lo, hi = lengths
+        for spread, scale in tries:
+            u0, u1, u2 = rng.random(3).tolist()
+            heading = base + (2.0 * u0 - 1.0) * spread
+            length = (lo + (hi - lo) * u1) * scale
+            if self._try_leg(heading, length, self._draw_speed(u2), kind, model):
+                return True
+        return False
+
     def _walk_leg(self, rng: np.random.Generator, model: str) -> None:
-        cfg = self.config
-        for attempt in range(_WALK_TRIES):
-            u = rng.random(3)
-            spread = min(math.pi, cfg.leader_turn_max * (1.0 + attempt / 4.0))
-            heading = self._heading + (2.0 * float(u[0]) - 1.0) * spread
-            lo, hi = cfg.leader_leg_length
-            length = (lo + (hi - lo) * float(u[1])) * 0.5 ** (attempt // 8)
-            speed = self._draw_speed(float(u[2]))
-            if self._try_leg(heading, length, speed, WALK, model):
-                return
-        self._fallback(rng, model)
+        """A walking leg turned from the last heading (the turn range widens with the tries)."""
+        if not self._try_legs(
+            rng, self._heading, self._walk_tries, self.config.leader_leg_length, WALK, model
+        ):
+            self._fallback(rng, model)
 
     def _draw_speed(self, u: float) -> float:
         """Leg speed [m/s] from a uniform draw ``u`` in [0, 1)."""
@@ -608,13 +716,9 @@ class Leader:
         return cfg.leader_speed_min + (cfg.leader_speed_max - cfg.leader_speed_min) * u
 
     def _reverse_leg(self, rng: np.random.Generator, model: str) -> None:
-        cfg = self.config
-        for attempt in range(_REVERSE_TRIES):
-            u = rng.random(3)
-            heading = self._heading + math.pi + (2.0 * float(u[0]) - 1.0) * _REVERSE_JITTER
-            lo, hi = cfg.leader_reverse_length
-            length = (lo + (hi - lo) * float(u[1])) * 0.5 ** (attempt // 4)
-            speed = self._draw_speed(float(u[2]))
-            if self._try_leg(heading, length, speed, REVERSE, model):
-                return
-        self._fallback(rng, model)
+        """A leg walked back: the last heading + pi, +- the reversal jitter."""
+        lengths = self.config.leader_reverse_length
+        if not self._try_legs(
+            rng, self._heading + math.pi, self._reverse_tries, lengths, REVERSE, model
+        ):
+            self._fallback(rng, model)

@@ -1,8 +1,9 @@
-"""Obstacle layouts, their pymunk shapes, and a vectorised numpy copy of their geometry.
+"""Obstacle layouts, their pymunk shapes, and a compiled copy of their geometry.
 
-pymunk is the source of truth for the scene; :class:`Geometry` holds the same shapes as numpy
-arrays so that lidar, sweeps and line-of-sight tests cost a few array operations instead of one
-pymunk query per ray (tests check both agree to 1e-6 m).
+pymunk is the source of truth for the scene; :class:`Geometry` holds the same shapes as flat
+numpy tables that compiled kernels (:mod:`trajext_gym.world._kernels`) query, so that lidar,
+sweeps and line-of-sight tests cost one kernel call instead of one pymunk query per ray (tests
+check both agree to 1e-6 m).
 
 Geometry model (everything is a union of convex pieces, possibly rounded):
 - a box is a convex polygon (radius 0): 4 edges with outward normals and 4 corner vertices;
@@ -15,13 +16,8 @@ through an edge offset outwards by (edge radius + R), front-facing, or through a
 Chipmunk's segment queries compute, so a thick-segment query of radius R is one ray cast against
 the inflated primitives.
 
-Speed (the per-step queries cost a few dozen numpy calls on tiny arrays, ~0.5-1 us each, so
-the call count is what matters): an occupancy grid of the obstacles' bounding circles (a summed
-area table in plain Python lists, :meth:`Geometry.clear_box`) answers "nothing near this box" in
-O(1) before any array is built (clear sweeps, short sight lines, point tests, open leader legs);
-the lidar (:meth:`Geometry.cast_fan_t`) culls its edges and discs with one matrix product against
-precomputed rows and rotates a precomputed ray table. Every shortcut only skips work whose
-answer is known, so results are the same as the full computation.
+Speed: every kernel loops over the obstacles (a few dozen) and skips those whose bounding circle
+cannot matter, an exact cull, so results are those of the full computation.
 """
 
 from __future__ import annotations
@@ -33,6 +29,7 @@ import numpy as np
 import pymunk
 from numpy.typing import NDArray
 
+from trajext_gym.world import _kernels
 from trajext_gym.world.config import OBSTACLE_KINDS, WorldConfig
 
 __all__ = [
@@ -42,7 +39,6 @@ __all__ = [
     "CAT_WALL",
     "Geometry",
     "Obstacle",
-    "Primitives",
     "add_to_space",
     "generate_layout",
     "thick_segment_query",
@@ -319,28 +315,20 @@ def thick_segment_query(
 
 
 # --------------------------------------------------------------------------------------------
-# numpy geometry
+# compiled geometry
 # --------------------------------------------------------------------------------------------
-# edge rows:  [v0x, v0y, ex, ey, nx, ny, r, obstacle, bcx, bcy, brad,
-#              Ax, Ay, C, R0x, R0y, ux, uy, L]
-#   with A = (ey, -ex) = |e| n, C = dot(v0, A), R0 = (-v0y, v0x), u = e / |e|, L = |e|;
-#   an edge offset by s along n has C + s L and R0 + s u.
-# disc rows:  [cx, cy, r, obstacle]            (circles and capsule caps, r > 0)
-# vertex rows:[x, y, obstacle]                 (box corners; discs of radius R when inflating)
-_E_COLS = 19
-_A = slice(11, 13)
-_C = 13
-_R0 = slice(14, 16)
-_U = slice(16, 18)
-_L = 18
+#: padding [m] of the bounding circles used for culling (against rounding at exact tangency)
+_BOUND_PAD = 1e-9
 
 
 class Geometry:
-    """The obstacles as numpy arrays, and vectorised queries against them.
+    """The obstacles as flat tables, and the compiled queries against them.
 
-    Obstacle queries use the edge/disc primitives described in the module docstring. The
-    arena boundary ``[0, W] x [0, H]`` enters :meth:`cast_fan` (the lidar) as four inner faces
-    and :meth:`clearance` analytically; the sweep checks it on its samples (convex arena).
+    Queries use the edge/disc primitives described in the module docstring, through the kernels
+    of :mod:`trajext_gym.world._kernels` (table layouts documented there), one kernel call per
+    query. The arena boundary ``[0, W] x [0, H]`` enters :meth:`lidar` as its four inner faces,
+    :meth:`clearance` analytically and the sweep on its samples (convex arena). The occupancy
+    grid (:meth:`clear_box`) serves the leader's leg check.
     """
 
     def __init__(
@@ -363,131 +351,51 @@ class Geometry:
                 f"grid_margin must be finite >= 0 and grid_cell finite > 0, got {grid_margin}, {grid_cell}"
             )
         self.kinds: tuple[str, ...] = tuple(ob.kind for ob in obstacles)
+        obs: list[list[float]] = []
         edges: list[list[float]] = []
         discs: list[list[float]] = []
-        verts: list[list[float]] = []
-        boxes: list[list[float]] = []
-        caps: list[list[float]] = []
         for i, ob in enumerate(obstacles):
-            cx, cy = ob.center
+            cx, cy = float(ob.center[0]), float(ob.center[1])
+            e0 = len(edges)
             if ob.kind == "box":
                 vs = ob.vertices
                 for j in range(4):
-                    a, b = vs[j], vs[(j + 1) % 4]
-                    edges.append(self._edge_row(a, b, 0.0, i))
-                    verts.append([float(a[0]), float(a[1]), float(i)])
+                    edges.append(self._edge_row(vs[j], vs[(j + 1) % 4], 0.0, i))
                 ca, sa = math.cos(ob.angle), math.sin(ob.angle)
-                boxes.append([cx, cy, ca, sa, 0.5 * ob.size[0], 0.5 * ob.size[1], float(i)])
+                shape = [0.0, cx, cy, ca, sa, 0.5 * ob.size[0], 0.5 * ob.size[1]]
+                disc = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
             elif ob.kind == "wall":
                 a, b = ob.vertices
                 r = ob.radius
                 edges.append(self._edge_row(a, b, r, i))
                 edges.append(self._edge_row(b, a, r, i))
-                discs.append([float(a[0]), float(a[1]), r, float(i)])
-                discs.append([float(b[0]), float(b[1]), r, float(i)])
                 d = b - a
-                caps.append(
-                    [
-                        float(a[0]),
-                        float(a[1]),
-                        float(d[0]),
-                        float(d[1]),
-                        r,
-                        float(i),
-                        1.0 / float(d @ d),
-                    ]
-                )
+                ax, ay, dx, dy = float(a[0]), float(a[1]), float(d[0]), float(d[1])
+                shape = [1.0, ax, ay, dx, dy, r, 1.0 / (dx * dx + dy * dy)]
+                disc = [ax, ay, float(b[0]), float(b[1]), r, 2.0]
             else:
-                discs.append([cx, cy, ob.radius, float(i)])
-        self.edges = np.asarray(edges, dtype=np.float64).reshape(-1, _E_COLS)
-        self.discs = np.asarray(discs, dtype=np.float64).reshape(-1, 4)
-        self.verts = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
-        self.boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
-        self.caps = np.asarray(caps, dtype=np.float64).reshape(-1, 7)
-        # circles (for point clearance): the discs that are not capsule caps
-        circ = [
-            row for row, ob in ((d, obstacles[int(d[3])]) for d in discs) if ob.kind == "circle"
-        ]
-        self.circles = np.asarray(circ, dtype=np.float64).reshape(-1, 4)
-        self._finish(obstacles)
-        # lidar table: the arena's inner faces (normals into the arena, extended beyond the
-        # corners) then the obstacle edges offset by their radius, rows
-        # [Ax, Ay, R0x, R0y, C, bounding-circle x, y, radius]
-        w, h, x = self.width, self.height, 1.0
-        arena = [
-            ((w + x, 0.0), (-(w + 2 * x), 0.0)),
-            ((w, h + x), (0.0, -(h + 2 * x))),
-            ((-x, h), (w + 2 * x, 0.0)),
-            ((0.0, -x), (0.0, h + 2 * x)),
-        ]
-        fan = []
-        for (px, py), (ex, ey) in arena:
-            fan.append(
-                [
-                    ey,
-                    -ex,
-                    -py,
-                    px,
-                    px * ey - py * ex,
-                    px + 0.5 * ex,
-                    py + 0.5 * ey,
-                    0.5 * math.hypot(ex, ey),
-                ]
-            )
-        e = self.edges
-        for row in e:
-            off = row[6]
-            fan.append(
-                [
-                    row[11],
-                    row[12],
-                    row[14] + off * row[16],
-                    row[15] + off * row[17],
-                    row[13] + off * row[18],
-                    row[8],
-                    row[9],
-                    row[10],
-                ]
-            )
-        self._fan = np.asarray(fan, dtype=np.float64)
-        self._fan_a = np.ascontiguousarray(self._fan[:, 0:2])
-        self._fan_ar = np.concatenate([self._fan[:, 0:2], self._fan[:, 2:4]])
-        self._fan_c = np.ascontiguousarray(self._fan[:, 4])
-        self._disc_c = np.ascontiguousarray(self.discs[:, 0:2])
-        self._disc_r = np.ascontiguousarray(self.discs[:, 2])
-        self._disc_r2 = self.discs[:, 2] * self.discs[:, 2]
-        self._ones2 = np.ones(2)
-        # discs and box corners together (corners have radius 0; they matter when inflated)
-        self._round_c = np.concatenate([self.discs[:, 0:2], self.verts[:, 0:2]])
-        self._round_r = np.concatenate([self.discs[:, 2], np.zeros(self.verts.shape[0])])
-        self._round_id = np.concatenate([self.discs[:, 3], self.verts[:, 2]])
-        self._fan_owner = np.concatenate([np.full(4, -1, dtype=np.int64), e[:, 7].astype(np.int64)])
-        self._fan_cache: dict[
-            float, tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]
-        ] = {}
+                shape = [2.0, cx, cy, ob.radius, 0.0, 0.0, 0.0]
+                disc = [cx, cy, 0.0, 0.0, ob.radius, 1.0]
+            obs.append([cx, cy, ob.bounding_radius + _BOUND_PAD, *shape, e0, len(edges)])
+            discs.append(disc)
+        self._obs = np.ascontiguousarray(np.asarray(obs, dtype=np.float64).reshape(-1, 12))
+        self._edges = np.ascontiguousarray(np.asarray(edges, dtype=np.float64).reshape(-1, 12))
+        self._discs = np.ascontiguousarray(np.asarray(discs, dtype=np.float64).reshape(-1, 6))
+        self.bound_c = np.asarray([ob.center for ob in obstacles], dtype=np.float64).reshape(-1, 2)
+        self.bound_r = np.asarray([ob.bounding_radius for ob in obstacles], dtype=np.float64)
         self._build_grid(obstacles, float(grid_margin), float(grid_cell))
 
     @staticmethod
     def _edge_row(a: FloatArray, b: FloatArray, r: float, idx: int) -> list[float]:
+        """``[v0x, v0y, Ax, Ay, C, R0x, R0y, ux, uy, L, r, owner]`` of the edge ``a -> b``."""
         a0, a1 = float(a[0]), float(a[1])
         b0, b1 = float(b[0]), float(b[1])
         e0, e1 = b0 - a0, b1 - a1
         length = math.hypot(e0, e1)
-        n = (e1 / length, -e0 / length)
-        mid0, mid1 = 0.5 * (a0 + b0), 0.5 * (a1 + b1)
         ax, ay = e1, -e0
         return [
             a0,
             a1,
-            e0,
-            e1,
-            n[0],
-            n[1],
-            r,
-            float(idx),
-            mid0,
-            mid1,
-            0.5 * length + r,
             ax,
             ay,
             a0 * ax + a1 * ay,
@@ -496,37 +404,13 @@ class Geometry:
             e0 / length,
             e1 / length,
             length,
+            r,
+            float(idx),
         ]
 
     @property
     def n_obstacles(self) -> int:
         return len(self.kinds)
-
-    def _finish(self, obstacles: list[Obstacle]) -> None:
-        """Per-obstacle bounding circles and primitive owners, for culling."""
-        self.bound_c = np.asarray([ob.center for ob in obstacles], dtype=np.float64).reshape(-1, 2)
-        self.bound_r = np.asarray([ob.bounding_radius for ob in obstacles], dtype=np.float64)
-        self._owners = {
-            "edges": self.edges[:, 7].astype(np.int64),
-            "discs": self.discs[:, 3].astype(np.int64),
-            "verts": self.verts[:, 2].astype(np.int64),
-            "boxes": self.boxes[:, 6].astype(np.int64),
-            "caps": self.caps[:, 5].astype(np.int64),
-            "circles": self.circles[:, 3].astype(np.int64),
-        }
-        self._all = Primitives(
-            self.edges, self.discs, self.verts, self.boxes, self.caps, self.circles
-        )
-        self._bound_r2 = (self.bound_r + 1e-9) ** 2
-        self._empty = {
-            name: np.zeros((0, arr.shape[1]))
-            for name, arr in (
-                ("verts", self.verts),
-                ("boxes", self.boxes),
-                ("caps", self.caps),
-                ("circles", self.circles),
-            )
-        }
 
     def _build_grid(self, obstacles: list[Obstacle], margin: float, cell: float) -> None:
         """Occupancy grid of the obstacles' bounding circles grown by ``margin`` [m], as a summed
@@ -568,7 +452,7 @@ class Geometry:
 
     def clear_box(self, x0: float, y0: float, x1: float, y1: float, margin: float) -> bool:
         """True when provably no obstacle's bounding circle comes within ``margin`` [m] of the box
-        ``[x0, x1] x [y0, y1]`` (then :meth:`near` returns None); False means "maybe".
+        ``[x0, x1] x [y0, y1]``; False means "maybe".
 
         Pure Python, O(1): four look-ups in the summed-area table of the occupancy grid. Always
         False when ``margin`` exceeds the grid's margin or a bound is not finite.
@@ -586,346 +470,97 @@ class Geometry:
         r0, r1 = t[i0], t[i1]
         return r1[j1] - r0[j1] - r1[j0] + r0[j0] == 0
 
-    def segment_near(self, ax: float, ay: float, bx: float, by: float) -> NDArray[np.bool_] | None:
-        """Obstacles whose bounding circle (padded by 1e-9 m against rounding) meets the segment
-        ``(ax, ay) -> (bx, by)`` [m]; None when there are none (then it touches no obstacle)."""
-        if not self.kinds:
-            return None
-        dx, dy = bx - ax, by - ay
-        l2 = dx * dx + dy * dy
-        w = self.bound_c - np.array([ax, ay])
-        if l2 > 0.0:
-            t = np.minimum(np.maximum((w @ np.array([dx, dy])) * (1.0 / l2), 0.0), 1.0)
-            ex = w[:, 0] - t * dx
-            ey = w[:, 1] - t * dy
-        else:
-            ex, ey = w[:, 0], w[:, 1]
-        near = ex * ex + ey * ey <= self._bound_r2
-        return near if np.count_nonzero(near) else None
-
-    def edges_and_discs(self, near: NDArray[np.bool_]) -> Primitives:
-        """The edges and discs of the ``near`` obstacles (all :meth:`cast` uses when not inflated)."""
-        o = self._owners
-        e = self._empty
-        return Primitives(
-            self.edges[near[o["edges"]]],
-            self.discs[near[o["discs"]]],
-            e["verts"],
-            e["boxes"],
-            e["caps"],
-            e["circles"],
-        )
-
-    def select(self, lo: FloatArray, hi: FloatArray, margin: float) -> Primitives | None:
-        """Primitives of the obstacles whose bounding circle comes within ``margin`` [m] of the
-        axis-aligned box ``[lo, hi]``; None when there are none."""
-        if not self.kinds:
-            return None
-        c = self.bound_c
-        gap = np.maximum(np.maximum(lo - c, c - hi), 0.0)
-        reach = self.bound_r + margin
-        near = np.einsum("ij,ij->i", gap, gap) <= reach * reach
-        if near.all():
-            return self._all
-        if not near.any():
-            return None
-        o = self._owners
-        return Primitives(
-            self.edges[near[o["edges"]]],
-            self.discs[near[o["discs"]]],
-            self.verts[near[o["verts"]]],
-            self.boxes[near[o["boxes"]]],
-            self.caps[near[o["caps"]]],
-            self.circles[near[o["circles"]]],
-        )
-
-    @property
-    def primitives(self) -> Primitives:
-        """All primitives."""
-        return self._all
-
-    # -- point clearance -------------------------------------------------------------------
+    # -- queries (one kernel call each) -------------------------------------------------------
     def clearance(
-        self, points: FloatArray, arena: bool = True, prims: Primitives | None = None
+        self, points: FloatArray, arena: bool = True
     ) -> tuple[FloatArray, NDArray[np.int64]]:
         """Signed distance [m] from each point ``(N, 2)`` to the nearest obstacle (negative inside).
 
         With ``arena`` the distance to the arena boundary counts too (negative outside). Returns
         ``(distance (N,), obstacle index (N,))`` with index ``-1`` for the arena and ``-2`` when
-        there is nothing at all (distance ``inf``). ``prims`` restricts the obstacles considered.
+        there is nothing at all (distance ``inf``).
         """
-        p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        pr = self._all if prims is None else prims
-        n = p.shape[0]
-        best = np.full(n, np.inf)
-        idx = np.full(n, -2, dtype=np.int64)
-        px = p[:, 0:1]
-        py = p[:, 1:2]
-        if pr.boxes.shape[0]:
-            b = pr.boxes
-            dx = px - b[:, 0]
-            dy = py - b[:, 1]
-            lx = np.abs(dx * b[:, 2] + dy * b[:, 3]) - b[:, 4]
-            ly = np.abs(-dx * b[:, 3] + dy * b[:, 2]) - b[:, 5]
-            outside = np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
-            d = outside + np.minimum(np.maximum(lx, ly), 0.0)
-            self._take_min(d, b[:, 6], best, idx)
-        if pr.caps.shape[0]:
-            c = pr.caps
-            wx = px - c[:, 0]
-            wy = py - c[:, 1]
-            s = np.clip((wx * c[:, 2] + wy * c[:, 3]) * c[:, 6], 0.0, 1.0)
-            d = np.hypot(wx - s * c[:, 2], wy - s * c[:, 3]) - c[:, 4]
-            self._take_min(d, c[:, 5], best, idx)
-        if pr.circles.shape[0]:
-            c = pr.circles
-            d = np.hypot(px - c[:, 0], py - c[:, 1]) - c[:, 2]
-            self._take_min(d, c[:, 3], best, idx)
-        if arena:
-            d = np.minimum(
-                np.minimum(p[:, 0], self.width - p[:, 0]),
-                np.minimum(p[:, 1], self.height - p[:, 1]),
-            )
-            closer = d < best
-            best = np.where(closer, d, best)
-            idx = np.where(closer, ARENA, idx)
-        return best, idx
+        p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+        d, idx = _kernels.clearance(self._obs, p, self.width, self.height, bool(arena))
+        return d, idx
 
-    @staticmethod
-    def _take_min(d: FloatArray, ids: FloatArray, best: FloatArray, idx: NDArray[np.int64]) -> None:
-        j = np.argmin(d, axis=1)
-        dj = d[np.arange(d.shape[0]), j]
-        closer = dj < best
-        best[closer] = dj[closer]
-        idx[closer] = ids[j[closer]].astype(np.int64)
+    def point_clearance(self, x: float, y: float, arena: bool = True) -> tuple[float, int]:
+        """:meth:`clearance` of the one point ``(x, y)`` [m], as ``(distance, index)``."""
+        d, i = _kernels.point_clearance(self._obs, x, y, self.width, self.height, arena)
+        return float(d), int(i)
 
-    # -- ray casting -------------------------------------------------------------------------
-    def cast(
+    def lidar(
+        self, ox: float, oy: float, c: float, s: float, units: FloatArray, length: float
+    ) -> FloatArray:
+        """Ranges [m] from ``(ox, oy)`` along the unit rays ``units (K, 2)`` rotated by the angle
+        of cosine ``c`` and sine ``s``, to the arena's inner faces and the obstacles, clipped to
+        ``length`` [m]. The origin must lie inside the arena and outside every obstacle
+        (elsewhere the ranges are unspecified)."""
+        out: FloatArray = _kernels.lidar(
+            self._obs,
+            self._edges,
+            self._discs,
+            ox,
+            oy,
+            c,
+            s,
+            units,
+            length,
+            self.width,
+            self.height,
+        )
+        return out
+
+    def segment_clear(self, ax: float, ay: float, bx: float, by: float) -> bool:
+        """True if the segment ``(ax, ay) -> (bx, by)`` [m] enters no obstacle and does not start
+        inside one (touching blocks; the arena is ignored)."""
+        return bool(_kernels.segment_clear(self._obs, self._edges, self._discs, ax, ay, bx, by))
+
+    def sweep(
         self,
-        origins: FloatArray,
-        deltas: FloatArray,
-        inflate: float = 0.0,
-        prims: Primitives | None = None,
-    ) -> tuple[FloatArray, NDArray[np.int64]]:
-        """First entry of the points ``origins + alpha * deltas`` (``(K, 2)`` each, alpha in
-        [0, 1]) into the obstacles inflated by ``inflate`` [m] (arena excluded).
+        coeffs: FloatArray,
+        tau_a: float,
+        tau_b: float,
+        radius: float,
+        tol: float,
+        n_min: int,
+        n_max: int,
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.int64]]:
+        """Collision sweep of the discs of ``radius`` [m] moving along the polynomials ``coeffs
+        (K, n+1, 2)`` over local times ``[tau_a, tau_b]``, on the chords of :func:`chords`.
 
-        Returns ``(alpha (K,), obstacle index (K,))``: ``inf`` / ``-2`` where there is no entry.
-        A point that starts inside an (inflated) obstacle does not "enter" it: test starts with
-        :meth:`clearance`. ``prims`` restricts the obstacles considered (see :meth:`select`).
+        Returns per candidate ``(clear-until local time (inf = clear), point there (2,),
+        obstacle index (-1 the arena, -2 none))`` as arrays ``(K,)``, ``(K, 2)``, ``(K,)``; see
+        :func:`trajext_gym.world._kernels.sweep`.
         """
-        pr = self._all if prims is None else prims
-        k = deltas.shape[0]
-        best = np.full(k, np.inf)
-        idx = np.full(k, -2, dtype=np.int64)
-        ot = origins.T
-        dt = deltas.T
-        e = pr.edges
-        if e.shape[0]:
-            # row layout: see module comment; A = (ey, -ex) = |e| n, so dot(d, A) = |e| dot(d, n)
-            a = e[:, _A]
-            off = e[:, 6] + inflate
-            c = e[:, _C] + off * e[:, _L]  # dot(p0 + off n, A)
-            r0 = e[:, _R0] + off[:, None] * e[:, _U]  # rot90(p0 + off n) = (-py, px)
-            tn = c[:, None] - a @ ot  # (M, K) = cross(p0 - o, e)
-            den = a @ dt  # cross(d, e) < 0: moving against n
-            sn = r0 @ dt - (origins[:, 0] * deltas[:, 1] - origins[:, 1] * deltas[:, 0])
-            ok = (den < 0.0) & (tn <= 0.0) & (tn >= den) & (sn <= 0.0) & (sn >= den)
-            if ok.any():
-                alpha = np.where(ok, tn / np.minimum(den, -1e-300), np.inf)
-                j = np.argmin(alpha, axis=0)
-                aj = alpha[j, np.arange(k)]
-                closer = aj < best
-                best = np.where(closer, aj, best)
-                idx = np.where(closer, e[j, 7].astype(np.int64), idx)
-        if prims is None:
-            if self._round_c.shape[0] and inflate > 0.0:
-                self._cast_discs(
-                    origins,
-                    deltas,
-                    self._round_c,
-                    self._round_r + inflate,
-                    self._round_id,
-                    best,
-                    idx,
-                )
-            elif pr.discs.shape[0]:
-                dd = pr.discs
-                self._cast_discs(
-                    origins, deltas, dd[:, 0:2], dd[:, 2] + inflate, dd[:, 3], best, idx
-                )
-            return best, idx
-        if pr.discs.shape[0]:
-            dd = pr.discs
-            self._cast_discs(origins, deltas, dd[:, 0:2], dd[:, 2] + inflate, dd[:, 3], best, idx)
-        if inflate > 0.0 and pr.verts.shape[0]:
-            v = pr.verts
-            self._cast_discs(
-                origins, deltas, v[:, 0:2], np.full(v.shape[0], inflate), v[:, 2], best, idx
-            )
-        return best, idx
+        t, p, what = _kernels.sweep(
+            self._obs,
+            self._edges,
+            self._discs,
+            coeffs,
+            tau_a,
+            tau_b,
+            radius,
+            tol,
+            n_min,
+            n_max,
+            self.width,
+            self.height,
+        )
+        return t, p, what
 
     @staticmethod
-    def _cast_discs(
-        origins: FloatArray,
-        deltas: FloatArray,
-        centers: FloatArray,
-        rr: FloatArray,
-        ids: FloatArray,
-        best: FloatArray,
-        idx: NDArray[np.int64],
-    ) -> None:
-        dt = deltas.T
-        qa = np.einsum("ij,ij->i", deltas, deltas)  # (K,)
-        ox = origins[:, 0]
-        oy = origins[:, 1]
-        ax = ox[None, :] - centers[:, 0:1]  # (P, K)
-        ay = oy[None, :] - centers[:, 1:2]
-        qb = ax * dt[0] + ay * dt[1]
-        det = qb * qb - qa * (ax * ax + ay * ay - (rr * rr)[:, None])
-        ok = (det >= 0.0) & (qb < 0.0)  # a real root, moving towards the centre
-        if not ok.any():
-            return
-        t = (np.where(ok, -qb, np.inf) - np.sqrt(np.maximum(det, 0.0))) / np.maximum(qa, 1e-300)
-        t = np.where(t >= 0.0, t, np.inf)  # starting inside is not an entry
-        j = np.argmin(t, axis=0)
-        tj = t[j, np.arange(t.shape[1])]
-        closer = tj <= 1.0
-        closer &= tj < best
-        best[closer] = tj[closer]
-        idx[closer] = ids[j[closer]].astype(np.int64)
-
-    def _fan_tables(
-        self, length: float
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]:
-        """Culling and casting tables of :meth:`cast_fan_t` for rays of ``length`` [m] (cached).
-
-        ``lin (2M + P, 4)``: rows dotted with ``(ox, oy, 1, |o|^2)`` give, for the M fan edges,
-        ``length * tn`` with ``tn = C - A.o`` (the origin faces the edge when < 0), then one
-        culling value per edge that is <= 0 when the edge may lie within ``length``: for the
-        arena faces ``-tn - length |e|`` (their line is within reach), for obstacle edges
-        ``|o - b|^2 - (b_r + length)^2`` (their bounding circle is within reach), then for the P
-        discs ``|o - c|^2 - (r + length)^2``. ``etab (M, 2, 3)``: per edge ``[A, -1e-300; R0, 0]``
-        (the tiny constant keeps ``cross(d, e)`` negative where it is 0, so the division needs no
-        guard); ``dtab (P, 2, 2)``: per disc ``[c; rot90(c)]``; ``rl2 (P, 1)``: ``(r * length)^2``.
-        """
-        cached = self._fan_cache.get(length)
-        if cached is not None:
-            return cached
-        fan = self._fan
-        a, r0, c = fan[:, 0:2], fan[:, 2:4], fan[:, 4]
-        bc, br = fan[:, 5:7], fan[:, 7]
-        elen = np.hypot(a[:, 0], a[:, 1])
-        m = fan.shape[0]
-        zero, one = np.zeros(m), np.ones(m)
-        tn_rows = length * np.stack([-a[:, 0], -a[:, 1], c, zero], axis=1)
-        line_rows = np.stack([a[:, 0], a[:, 1], -c - length * elen, zero], axis=1)
-        circ_rows = np.stack(
-            [-2.0 * bc[:, 0], -2.0 * bc[:, 1], (bc * bc).sum(axis=1) - (br + length) ** 2, one],
-            axis=1,
-        )
-        cull_rows = np.concatenate([line_rows[:4], circ_rows[4:]])  # rows 0-3: the arena's faces
-        dc, dr = self._disc_c, self._disc_r
-        disc_rows = np.stack(
-            [
-                -2.0 * dc[:, 0],
-                -2.0 * dc[:, 1],
-                (dc * dc).sum(axis=1) - (dr + length) ** 2,
-                np.ones(dc.shape[0]),
-            ],
-            axis=1,
-        )
-        lin = np.ascontiguousarray(np.concatenate([tn_rows, cull_rows, disc_rows]))
-        etab = np.zeros((m, 2, 3))
-        etab[:, 0, 0:2] = a
-        etab[:, 0, 2] = -1e-300
-        etab[:, 1, 0:2] = r0
-        dtab = np.ascontiguousarray(np.stack([dc, np.stack([-dc[:, 1], dc[:, 0]], axis=1)], axis=1))
-        rl2 = ((dr * length) ** 2)[:, None]
-        out = (lin, etab, dtab, rl2, m)
-        self._fan_cache[length] = out
-        return out
-
-    def cast_fan(self, origin: FloatArray, deltas: FloatArray) -> FloatArray:
-        """Fast cast of K rays of equal length from one ``origin`` (2,) inside the arena and
-        outside every obstacle (the lidar), against the arena's inner faces and all obstacles.
-
-        ``deltas`` is ``(K, 2)``. Returns alpha ``(K,)`` of the first entry; values above 1 (or
-        inf) mean no entry within the ray. Same geometry as :meth:`cast` with ``inflate = 0``.
-        See :meth:`cast_fan_t` (the same in metres, for ``(3, K)`` rays of known length).
-        """
-        d = np.asarray(deltas, dtype=np.float64)
-        dirs = np.ones((3, d.shape[0]))
-        dirs[0:2] = d.T
-        length = math.hypot(float(d[0, 0]), float(d[0, 1]))
-        return self.cast_fan_t(float(origin[0]), float(origin[1]), dirs, length) / length
-
-    def cast_fan_t(self, ox: float, oy: float, dirs: FloatArray, length: float) -> FloatArray:
-        """Distance [m] along each ray from ``(ox, oy)`` to its first entry (values above
-        ``length``, or inf, mean no entry within the ray); the lidar's ranges before clipping.
-
-        ``dirs (3, K)``: the ray vectors ``d`` [m] in rows 0-1, each of ``length`` [m] (the
-        caller guarantees it; culling relies on it), and ones in row 2. Same geometry as
-        :meth:`cast_fan`. Culling first, in one product with ``(ox, oy, 1, |o|^2)`` (see
-        :meth:`_fan_tables`): an edge counts only when the origin is on its outer side
-        (``tn < 0``, then the entry is ahead) and it may lie within reach; a disc only when
-        within reach (a culled primitive could only give an entry beyond ``length``). Then
-        edges: ray k enters edge m at ``alpha = tn / cross(d, e)`` when
-        ``cross(d, e) <= sn <= 0`` (``sn`` the position along the edge); discs (origin outside):
-        the smaller root of ``|rel + alpha d| = r``, real when ``|cross(rel, d)| <= r |d|``, ahead
-        when moving towards the centre.
-        """
-        lin, etab, dtab, rl2, m = self._fan_tables(length)
-        v = lin @ np.array([ox, oy, 1.0, ox * ox + oy * oy])
-        tn = v[:m]  # length * tn
-        keep = (tn < 0.0) & (v[m : 2 * m] <= 0.0)
-        tn = tn[keep]
-        if tn.shape[0]:
-            # rows [A, -1e-300; R0 - rot90(o), 0]: den = cross(d, e) (< 0), sn = dot(R0 - rot90(o), d)
-            x = (etab[keep] - np.array([[0.0, 0.0, 0.0], [-oy, ox, 0.0]])).reshape(-1, 3) @ dirs
-            den = x[0::2]
-            sn = x[1::2]
-            ok = (sn <= 0.0) & (sn >= den)
-            out = np.minimum.reduce(np.where(ok, tn[:, None] / den, np.inf), axis=0)
-        else:
-            out = np.full(dirs.shape[1], np.inf)
-        keep_d = v[2 * m :] <= 0.0
-        if np.count_nonzero(keep_d):
-            # rows [c - o; rot90(c - o)]: nqb = -dot(rel, d) (> 0 moving towards), cr = cross
-            x = (dtab[keep_d] - np.array([[ox, oy], [-oy, ox]])).reshape(-1, 2) @ dirs[0:2]
-            nqb = x[0::2]
-            cr = x[1::2]
-            det = rl2[keep_d] - cr * cr
-            ok = (det >= 0.0) & (nqb > 0.0)
-            t = np.where(ok, nqb - np.sqrt(np.abs(det)), np.inf)
-            out = np.minimum(out, np.minimum.reduce(t, axis=0) * (1.0 / length))
-        return out
-
-    def near(self, lo: FloatArray, hi: FloatArray, margin: float) -> NDArray[np.bool_] | None:
-        """Obstacles whose bounding circle comes within ``margin`` of ``[lo, hi]``; None if none.
-
-        The occupancy grid (:meth:`clear_box`) answers None first when it can.
-        """
-        if not self.kinds:
-            return None
-        x0, y0 = lo.tolist()
-        x1, y1 = hi.tolist()
-        if self.clear_box(x0, y0, x1, y1, margin):
-            return None
-        c = self.bound_c
-        gap = np.maximum(np.maximum(lo - c, c - hi), 0.0)
-        reach = self.bound_r + margin
-        near = (gap * gap) @ self._ones2 <= reach * reach
-        return near if near.any() else None
-
-
-@dataclass(frozen=True)
-class Primitives:
-    """A subset of :class:`Geometry`'s primitive arrays (rows as described there)."""
-
-    edges: FloatArray
-    discs: FloatArray
-    verts: FloatArray
-    boxes: FloatArray
-    caps: FloatArray
-    circles: FloatArray
+    def chords(
+        coeffs: FloatArray,
+        tau_a: float,
+        tau_b: float,
+        radius: float,
+        tol: float,
+        n_min: int,
+        n_max: int,
+    ) -> tuple[FloatArray, FloatArray, float]:
+        """Sample times ``(N+1,)``, positions ``(K, N+1, 2)`` and inflated radius of the sweep of
+        ``coeffs (K, n+1, 2)`` over ``[tau_a, tau_b]`` (those :meth:`sweep` uses, bit for bit);
+        see :func:`trajext_gym.world._kernels.chords`."""
+        taus, pts, rr = _kernels.chords(coeffs, tau_a, tau_b, radius, tol, n_min, n_max)
+        return taus, pts, float(rr)

@@ -1,7 +1,7 @@
 """The 2D world: a pymunk space with a walled arena, static obstacles, the leader and the robot.
 
 pymunk is the source of truth for the scene (``world.space``). The per-step queries (sweep,
-lidar, line of sight, collides) run on a numpy copy of the same geometry
+lidar, line of sight, collides) run on a compiled copy of the same geometry
 (:class:`~trajext_gym.world.obstacles.Geometry`); ``*_pymunk`` twins answer the same questions
 with pymunk queries, and the tests check that both agree.
 
@@ -62,11 +62,6 @@ class SweepHit:
     obstacle: int
 
 
-def _same(a: float, b: float) -> bool:
-    """``a`` and ``b`` are the same float (``-0.0`` and ``0.0`` differ; inputs are finite)."""
-    return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
-
-
 def _as_point(value: ArrayLike, name: str) -> FloatArray:
     p = np.asarray(value, dtype=np.float64)
     if p.shape != (2,):
@@ -100,22 +95,12 @@ class World:
         self._ray_angles = 2.0 * math.pi * np.arange(n, dtype=np.float64) / n
         self._ray_units = np.stack([np.cos(self._ray_angles), np.sin(self._ray_angles)], axis=1)
         self._ray_deltas = cfg.lidar_range * self._ray_units
-        self._ray_dirs = np.ascontiguousarray(self._ray_deltas.T)  # (2, n): rotated per call
-        self._dirs_buf = np.ones((3, n))  # rows 0-1: the rotated rays, row 2: ones (cast_fan_t)
         self._space: pymunk.Space | None = None
         self._geometry: Geometry | None = None
         self._obstacles: list[Obstacle] = []
         self._robot_position = np.zeros(2)
         self._dirty = True
         self._leader: Leader | None = None
-        self._acc_weights: dict[tuple[int, float], FloatArray] = {}
-        self._ones2 = np.ones(2)
-        self._vander: dict[tuple[int, int, float, float], tuple[FloatArray, FloatArray]] = {}
-        # last lidar / line-of-sight query and its answer, keyed by the geometry object (the
-        # static scene: a reset builds a new one) and the exact float inputs. A robot standing
-        # still repeats the same query every step; the answer is a pure function of these.
-        self._lidar_memo: tuple[Geometry, float, float, float, FloatArray] | None = None
-        self._los_memo: tuple[Geometry, float, float, float, float, bool] | None = None
 
     # -- building -------------------------------------------------------------------------------
     def reset(
@@ -291,7 +276,7 @@ class World:
 
     @property
     def geometry(self) -> Geometry:
-        """The numpy copy of the obstacle geometry."""
+        """The compiled-kernel copy of the obstacle geometry."""
         return self._require()
 
     @property
@@ -355,16 +340,16 @@ class World:
         standing), and after ``leader_yield_patience`` s replans a leg away from it. Without it
         the leader walks its plan unchanged.
         """
-        path = None if robot_path is None else np.asarray(robot_path, dtype=np.float64)
-        out = self.leader.advance(duration, rng, robot_path=path)
+        out = self.leader.advance(duration, rng, robot_path=robot_path)
         self._dirty = True
         return out
 
     def leader_distance(self, position: ArrayLike | None = None) -> float:
         """Centre-to-centre distance [m] from ``position`` (default the robot) to the leader now."""
         p = self._robot_position if position is None else _as_point(position, "position")
-        lp = self.leader.position
-        return math.hypot(float(p[0] - lp[0]), float(p[1] - lp[1]))
+        px, py = p.tolist()
+        lx, ly = self.leader.position.tolist()
+        return math.hypot(px - lx, py - ly)
 
     def leader_contact(
         self, robot_positions: ArrayLike, leader_positions: ArrayLike | None = None
@@ -372,45 +357,45 @@ class World:
         """True if the robot disc touches the leader disc at any of the paired positions.
 
         ``robot_positions`` ``(N, 2)`` (or ``(2,)``); ``leader_positions`` the same shape, default
-        the leader's current position for every row.
+        the leader's current position for every row. Contact is a centre distance
+        ``<= robot_radius + leader_radius`` (one compiled pass, :meth:`Leader.touches`).
         """
-        r = np.asarray(robot_positions, dtype=np.float64).reshape(-1, 2)
-        lp = (
-            self.leader.position
-            if leader_positions is None
-            else np.asarray(leader_positions, dtype=np.float64).reshape(-1, 2)
-        )
-        if leader_positions is not None and lp.shape != r.shape:
-            raise ValueError(
-                f"leader_positions shape {lp.shape} must match robot_positions {r.shape}"
-            )
-        d = r - lp
+        r = robot_positions
+        if not (
+            type(r) is np.ndarray and r.dtype == np.float64 and r.ndim == 2 and r.shape[1] == 2
+        ):
+            r = np.asarray(robot_positions, dtype=np.float64).reshape(-1, 2)
+        lp = leader_positions
+        if lp is not None:
+            if not (
+                type(lp) is np.ndarray
+                and lp.dtype == np.float64
+                and lp.ndim == 2
+                and lp.shape[1] == 2
+            ):
+                lp = np.asarray(leader_positions, dtype=np.float64).reshape(-1, 2)
+            if lp.shape != r.shape:
+                raise ValueError(
+                    f"leader_positions shape {lp.shape} must match robot_positions {r.shape}"
+                )
         reach = self.config.robot_radius + self.config.leader_radius
-        if d.shape[0] == 0:
-            return False
-        dd = d * d
-        return bool(np.minimum.reduce(dd[:, 0] + dd[:, 1]) <= reach * reach)
+        return self.leader.touches(r, reach * reach, lp)
 
     # -- point queries ------------------------------------------------------------------------------
     def clearance(self, position: ArrayLike) -> float:
         """Distance [m] from ``position`` to the nearest obstacle or arena wall (negative inside)."""
-        p = _as_point(position, "position")
-        geom = self._require()
-        d, _ = geom.clearance(p[None, :])
-        return float(d[0])
+        x, y = _as_point(position, "position").tolist()
+        return self._require().point_clearance(x, y)[0]
 
     def collides(self, position: ArrayLike, radius: float | None = None) -> bool:
         """True if a disc of ``radius`` (default the robot's) at ``position`` touches an obstacle or wall."""
         r = self._radius(radius)
         p = _as_point(position, "position")
         geom = self._require()
-        x, y = float(p[0]), float(p[1])
+        x, y = p.tolist()
         if x <= r or y <= r or x >= geom.width - r or y >= geom.height - r:
             return True
-        if geom.near(p, p, r) is None:
-            return False
-        d, _ = geom.clearance(p[None, :], arena=False)
-        return bool(d[0] <= r)
+        return geom.point_clearance(x, y, False)[0] <= r
 
     def collides_pymunk(self, position: ArrayLike, radius: float | None = None) -> bool:
         """:meth:`collides` answered by a pymunk point query (reference implementation)."""
@@ -430,44 +415,19 @@ class World:
     # -- line of sight ------------------------------------------------------------------------------
     @staticmethod
     def _los(geometry: Geometry, a: FloatArray, b: FloatArray) -> bool:
-        if not geometry.kinds:
-            return True
+        """The segment ``a -> b`` enters no obstacle and does not start inside one (one kernel
+        call, :meth:`Geometry.segment_clear`)."""
         ax, ay = a.tolist()
         bx, by = b.tolist()
-        if geometry.clear_box(min(ax, bx), min(ay, by), max(ax, bx), max(ay, by), 0.0):
-            return True
-        near = geometry.segment_near(ax, ay, bx, by)
-        if near is None:
-            return True  # no bounding circle meets the segment: nothing to enter, no start inside
-        # only obstacles meeting the segment can be entered along it
-        alpha, _ = geometry.cast(a[None, :], (b - a)[None, :], 0.0, geometry.edges_and_discs(near))
-        if alpha[0] <= 1.0:
-            return False
-        # a point starting inside an obstacle is blocked too (as pymunk's query reports alpha = 0)
-        if geometry.near(a, a, 0.0) is None:
-            return True
-        dist, _ = geometry.clearance(a[None, :], arena=False)
-        return not dist[0] <= 0.0
+        return geometry.segment_clear(ax, ay, bx, by)
 
     def line_of_sight(self, a: ArrayLike, b: ArrayLike) -> bool:
-        """True if the straight segment from ``a`` to ``b`` [m] crosses no obstacle (walls ignored)."""
+        """True if the straight segment from ``a`` to ``b`` [m] crosses no obstacle (walls ignored).
+
+        Touching an obstacle, or starting inside one, blocks the sight line (as pymunk's query).
+        """
         geom = self._require()
-        pa, pb = _as_point(a, "a"), _as_point(b, "b")
-        ax, ay = pa.tolist()
-        bx, by = pb.tolist()
-        memo = self._los_memo
-        if (
-            memo is not None
-            and memo[0] is geom
-            and _same(memo[1], ax)
-            and _same(memo[2], ay)
-            and _same(memo[3], bx)
-            and _same(memo[4], by)
-        ):
-            return memo[5]
-        out = self._los(geom, pa, pb)
-        self._los_memo = (geom, ax, ay, bx, by, out)
-        return out
+        return self._los(geom, _as_point(a, "a"), _as_point(b, "b"))
 
     def line_of_sight_pymunk(self, a: ArrayLike, b: ArrayLike) -> bool:
         """:meth:`line_of_sight` answered by a pymunk segment query (reference implementation)."""
@@ -490,6 +450,7 @@ class World:
         Ray i points at ``heading + 2 pi i / lidar_rays`` [rad]. The leader and the robot are not
         seen (the leader is observed separately). ``position`` must lie inside the arena and
         outside every obstacle (the robot always does); elsewhere the ranges are unspecified.
+        One kernel call (:meth:`Geometry.lidar`); a new array every call.
         """
         p = _as_point(position, "position")
         heading = float(heading)
@@ -497,22 +458,9 @@ class World:
             raise ValueError(f"heading must be finite, got {heading}")
         geom = self._require()
         x, y = p.tolist()
-        memo = self._lidar_memo
-        if (
-            memo is not None
-            and memo[0] is geom
-            and _same(memo[1], x)
-            and _same(memo[2], y)
-            and _same(memo[3], heading)
-        ):
-            return memo[4].copy()
-        rng_max = self.config.lidar_range
-        c, s = math.cos(heading), math.sin(heading)
-        dirs = self._dirs_buf
-        np.matmul(np.array([[c, -s], [s, c]]), self._ray_dirs, out=dirs[0:2])
-        out = np.minimum(geom.cast_fan_t(x, y, dirs, rng_max), rng_max)
-        self._lidar_memo = (geom, x, y, heading, out.copy())
-        return out
+        return geom.lidar(
+            x, y, math.cos(heading), math.sin(heading), self._ray_units, self.config.lidar_range
+        )
 
     def lidar_pymunk(self, position: ArrayLike, heading: float) -> FloatArray:
         """:meth:`lidar` answered by one pymunk ``segment_query_first`` per ray (reference)."""
@@ -538,107 +486,35 @@ class World:
         ``|f''|`` on the interval (coefficient bound ``sum_i i (i-1) |c_i| T^(i-2)`` per axis,
         with ``T = max(|tau_a|, |tau_b|)``). The number of chords makes that deviation at most
         ``sweep_tolerance`` (within ``[sweep_min_chords, sweep_max_chords]``) and the radius is
-        inflated by it.
+        inflated by it. The same kernel as :meth:`_sweep_local`'s, so the same chords bit for bit.
         """
         cfg = self.config
-        length = tau_b - tau_a
-        n1 = coeffs.shape[-2]
-        tmax = max(abs(tau_a), abs(tau_b))
-        key = (n1, tmax)
-        weights = self._acc_weights.get(key)
-        if weights is None:
-            i = np.arange(n1, dtype=np.float64)
-            weights = i * (i - 1.0) * tmax ** np.maximum(i - 2.0, 0.0)
-            self._acc_weights[key] = weights
-        bound = np.abs(coeffs).transpose(0, 2, 1) @ weights  # (K, 2) per-axis bounds of |f''|
-        if bound.shape[0] == 1:  # one segment: bx^2 + by^2 in floats (the same sum, bit for bit)
-            bx, by = bound[0].tolist()
-            acc = math.sqrt(bx * bx + by * by)
-        else:
-            acc = math.sqrt(float(((bound * bound) @ self._ones2).max()))
-        if acc > 0.0:
-            n = math.ceil(length * math.sqrt(acc / (8.0 * cfg.sweep_tolerance)) - 1e-12)
-            n = min(max(n, cfg.sweep_min_chords), cfg.sweep_max_chords)
-        else:
-            n = cfg.sweep_min_chords
-        h = length / n
-        inflated = radius + acc * h * h / 8.0
-        vkey = (n1, n, tau_a, tau_b)
-        cached = self._vander.get(vkey)
-        if cached is None:
-            taus = np.linspace(tau_a, tau_b, n + 1)
-            vander = taus[:, None] ** np.arange(n1, dtype=np.float64)
-            if len(self._vander) > 256:
-                self._vander.clear()
-            self._vander[vkey] = (taus, vander)
-        else:
-            taus, vander = cached
-        pts = np.matmul(vander, coeffs)  # (K, N+1, 2)
-        return taus, pts, inflated
+        return Geometry.chords(
+            coeffs,
+            tau_a,
+            tau_b,
+            radius,
+            cfg.sweep_tolerance,
+            cfg.sweep_min_chords,
+            cfg.sweep_max_chords,
+        )
 
     def _sweep_local(
         self, coeffs: FloatArray, tau_a: float, tau_b: float, radius: float
-    ) -> tuple[FloatArray, FloatArray, NDArray[np.int64]] | None:
-        """Per candidate: first clear-until local time (inf = clear), point there, obstacle index;
-        None when every candidate is clear."""
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.int64]]:
+        """Per candidate: first clear-until local time (inf = clear), point there, obstacle index
+        (one kernel call on the chords of :meth:`_chords`, see :meth:`Geometry.sweep`)."""
         geom = self._require()
-        taus, pts, rr = self._chords(coeffs, tau_a, tau_b, radius)
-        k, m1, _ = pts.shape
-        n = m1 - 1
-        flat = pts.reshape(-1, 2)
-        lo = np.minimum.reduce(flat, axis=0)
-        hi = np.maximum.reduce(flat, axis=0)
-        x0, y0 = lo.tolist()
-        x1, y1 = hi.tolist()
-        w, h = geom.width, geom.height
-        arena_clear = x0 >= rr and y0 >= rr and x1 <= w - rr and y1 <= h - rr
-        if arena_clear and geom.clear_box(x0, y0, x1, y1, rr):
-            return None  # the common case: a few array operations, then pure Python
-        near = geom.near(lo, hi, rr)
-        if arena_clear and near is None:
-            return None
-        chord_hit = np.full(
-            k, n + 1, dtype=np.int64
-        )  # index of the first chord (sample) in contact
-        what = np.full(k, -2, dtype=np.int64)
-        if not arena_clear:
-            # first sample in contact with the boundary (convex arena: a chord between two inside
-            # samples stays inside), so the chord before it is the first one in contact
-            bad = (
-                (pts[..., 0] < rr)
-                | (pts[..., 0] > w - rr)
-                | (pts[..., 1] < rr)
-                | (pts[..., 1] > h - rr)
-            )
-            j = np.argmax(bad, axis=1)
-            has = bad[np.arange(k), j]
-            chord_hit = np.where(has, np.maximum(j - 1, 0), chord_hit)
-            what = np.where(has, ARENA, what)
-        if near is not None:
-            starts = pts[:, 0, :]
-            if geom.near(starts.min(axis=0), starts.max(axis=0), rr) is not None:
-                d0, i0 = geom.clearance(starts, arena=False)
-                start_hit = d0 <= rr
-                if start_hit.any():
-                    chord_hit = np.where(start_hit, 0, chord_hit)
-                    what = np.where(start_hit, i0, what)
-            origins = pts[:, :-1, :].reshape(-1, 2)
-            deltas = (pts[:, 1:, :] - pts[:, :-1, :]).reshape(-1, 2)
-            # one segment: whole-array ops on all primitives beat selecting rows; a batch has
-            # many chords, so restrict it to the obstacles near its bounding box
-            prims = geom.select(lo, hi, rr) if k * n > 32 else None
-            alpha, idx = geom.cast(origins, deltas, rr, prims)
-            hit = (alpha <= 1.0).reshape(k, n)
-            if hit.any():
-                j = np.argmax(hit, axis=1)
-                has = hit[np.arange(k), j] & (j < chord_hit)
-                chord_hit = np.where(has, j, chord_hit)
-                what = np.where(has, idx.reshape(k, n)[np.arange(k), j], what)
-        found = chord_hit <= n
-        ci = np.minimum(chord_hit, n)
-        t_clear = np.where(found, taus[ci], np.inf)
-        points = pts[np.arange(k), ci]
-        return t_clear, points, what
+        cfg = self.config
+        return geom.sweep(
+            coeffs,
+            tau_a,
+            tau_b,
+            radius,
+            cfg.sweep_tolerance,
+            cfg.sweep_min_chords,
+            cfg.sweep_max_chords,
+        )
 
     def sweep(
         self,
@@ -656,13 +532,12 @@ class World:
         """
         a, b = self._interval(segment, t_start, t_end)
         r = self._radius(radius)
-        res = self._sweep_local(segment.coeffs[None, :, :], a - segment.t0, b - segment.t0, r)
-        if res is None:
+        t0 = segment.t0
+        t_clear, points, what = self._sweep_local(segment.coeffs[None, :, :], a - t0, b - t0, r)
+        tc = float(t_clear[0])
+        if tc == math.inf:
             return None
-        t_clear, points, what = res
-        if not math.isfinite(t_clear[0]):
-            return None
-        return self._hit(segment.t0 + float(t_clear[0]), points[0], int(what[0]))
+        return self._hit(t0 + tc, points[0], int(what[0]))
 
     def _hit(self, t: float, point: FloatArray, index: int) -> SweepHit:
         what = "arena" if index == ARENA else self._obstacles[index].kind
@@ -739,10 +614,7 @@ class World:
             )
         if c.shape[0] == 0:
             return np.zeros(0)
-        res = self._sweep_local(c, 0.0, duration, self._radius(radius))
-        if res is None:
-            return np.full(c.shape[0], np.inf)
-        return t0 + res[0]
+        return t0 + self._sweep_local(c, 0.0, duration, self._radius(radius))[0]
 
     def validator(self, segment: PolySegment) -> tuple[str, ...]:
         """``TrajectoryExtender`` validator: ``("collision",)`` if the robot would hit something

@@ -1,0 +1,147 @@
+"""Compiled kernels of the leader's per-step work (numba, :func:`trajext_gym._jit.njit`).
+
+The leader's planned legs are packed into one ``(m, 5)`` array of rows ``[t0, px, py, vx, vy]``
+(start time [s], start position [m], velocity [m/s]), sorted by ``t0``. The position at time
+``t`` is that of the last leg with ``t0 <= t`` (the first leg for earlier times):
+``p0 + v * (t - t0)``, the same IEEE operations in the same order as the numpy expression
+``p0s[i] + vs[i] * (times - t0s[i])[:, None]`` with ``i = searchsorted(t0s, times, "right") - 1``
+it replaces, so the results are equal bit for bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from trajext_gym._jit import njit
+
+__all__ = ["all_finite", "eval_legs", "min_dist2_at_most", "walk_leg", "walk_legs"]
+
+
+@njit
+def _leg_of(legs: np.ndarray, t: float, k: int) -> int:
+    """Index of the last leg with ``t0 <= t``, scanning forward from ``k`` (0 if none)."""
+    m = legs.shape[0]
+    while k + 1 < m and legs[k + 1, 0] <= t:
+        k += 1
+    return k
+
+
+@njit
+def all_finite(a: np.ndarray) -> bool:
+    """True if every entry of the ``(n, 2)`` array ``a`` is finite."""
+    for j in range(a.shape[0]):
+        if not (np.isfinite(a[j, 0]) and np.isfinite(a[j, 1])):
+            return False
+    return True
+
+
+@njit
+def _first_within(positions: np.ndarray, robot: np.ndarray, reach2: float) -> int:
+    """First row whose squared distance to ``robot`` is ``< reach2`` (-1 if none or no robot)."""
+    if robot.shape[0] == 0:
+        return -1
+    for j in range(positions.shape[0]):
+        dx = positions[j, 0] - robot[j, 0]
+        dy = positions[j, 1] - robot[j, 1]
+        if dx * dx + dy * dy < reach2:
+            return j
+    return -1
+
+
+@njit
+def _fill_times(t_prev: float, sub: float, times: np.ndarray) -> None:
+    n = times.shape[0]
+    for j in range(n):
+        times[j] = sub * (j + 1) + t_prev
+    times[n - 1] = t_prev + n * sub
+
+
+@njit
+def walk_leg(
+    t0: float,
+    px: float,
+    py: float,
+    vx: float,
+    vy: float,
+    t_prev: float,
+    sub: float,
+    robot: np.ndarray,
+    reach2: float,
+    times: np.ndarray,
+    positions: np.ndarray,
+) -> int:
+    """:func:`walk_legs` for an advance lying on one leg (start time ``t0``, start ``(px, py)``,
+    velocity ``(vx, vy)``): no packed leg array needed."""
+    if not all_finite(robot):
+        return -2
+    _fill_times(t_prev, sub, times)
+    for j in range(times.shape[0]):
+        dt = times[j] - t0
+        positions[j, 0] = px + vx * dt
+        positions[j, 1] = py + vy * dt
+    return _first_within(positions, robot, reach2)
+
+
+@njit
+def walk_legs(
+    legs: np.ndarray,
+    t_prev: float,
+    sub: float,
+    robot: np.ndarray,
+    reach2: float,
+    times: np.ndarray,
+    positions: np.ndarray,
+) -> int:
+    """One advance: fill ``times (n,)`` and ``positions (n, 2)``; test them against ``robot``.
+
+    ``times[j] = sub * (j + 1) + t_prev``, the last exactly ``t_prev + n * sub``; positions on
+    the legs at those times. ``robot`` is ``(n, 2)`` or ``(0, 2)`` (no robot). Returns ``-2``
+    if ``robot`` has a non-finite entry (nothing computed), else the first substep whose
+    squared distance to the robot is ``< reach2`` (``-1`` if none).
+    """
+    if not all_finite(robot):
+        return -2
+    _fill_times(t_prev, sub, times)
+    k = 0
+    for j in range(times.shape[0]):
+        t = times[j]
+        k = _leg_of(legs, t, k)
+        dt = t - legs[k, 0]
+        positions[j, 0] = legs[k, 1] + legs[k, 3] * dt
+        positions[j, 1] = legs[k, 2] + legs[k, 4] * dt
+    return _first_within(positions, robot, reach2)
+
+
+@njit
+def eval_legs(legs: np.ndarray, times: np.ndarray, out: np.ndarray) -> None:
+    """Positions ``out (N, 2)`` on the legs at ``times (N,)`` (any order)."""
+    for j in range(times.shape[0]):
+        t = times[j]
+        k = _leg_of(legs, t, 0)
+        dt = t - legs[k, 0]
+        out[j, 0] = legs[k, 1] + legs[k, 3] * dt
+        out[j, 1] = legs[k, 2] + legs[k, 4] * dt
+
+
+@njit
+def min_dist2_at_most(a: np.ndarray, b: np.ndarray, limit2: float) -> bool:
+    """True if ``min_j |a_j - b_j|^2 <= limit2``; ``b`` is ``(N, 2)`` like ``a`` or ``(1, 2)``.
+
+    As ``np.minimum.reduce`` of the squared distances then ``<=``: no rows, or a NaN in any
+    distance, gives False.
+    """
+    n = a.shape[0]
+    if n == 0:
+        return False
+    one = b.shape[0] == 1
+    best = np.inf
+    for j in range(n):
+        k = 0 if one else j
+        dx = a[j, 0] - b[k, 0]
+        dy = a[j, 1] - b[k, 1]
+        d = dx * dx + dy * dy
+        if d != d:
+            return False
+        if d < best:
+            best = d
+    return best <= limit2
