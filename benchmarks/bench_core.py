@@ -195,6 +195,7 @@ def bench_stability(ctx: BenchContext) -> None:
 # targets of the compiled restriction check (trajext_gym.core._check_kernel)
 _TARGET_US_CHECK = 10.0  # Restrictions.check of a typical n = 5 segment, incl. the wrapper
 _TARGET_PER_S = 1_000_000  # check_batch at K = 256, solved + checked candidates per second
+_TARGET_US_SETTLE = 5.0  # Restrictions.check of a segment whose speed verdict needs settling
 
 
 def _verdict(ok: bool) -> str:
@@ -243,6 +244,24 @@ def bench_checks(ctx: BenchContext) -> None:
     print(
         f"  target solved + checked >= {_TARGET_PER_S:,} /s (K={k}, default): "
         f"{rates[0]:,.0f} /s -> {_verdict(rates[0] >= _TARGET_PER_S)}"
+    )
+    # a check whose speed verdict needs the exact settling: the speed maximum 0.4 - 1e-9 m/s
+    # (just below v_max = 0.4) lies off the grid, within the certified bound of the refined value
+    # (x = vm tau - g/3 (tau - tc)^3 on [0, 4])
+    vm, g, tc = 0.4 - 1e-9, 0.01, 1.2345
+    near = np.zeros((6, 2))
+    near[:4, 0] = [g / 3 * tc**3, vm - g * tc**2, g * tc, -g / 3]
+    near_seg = PolySegment(0.0, 4.0, near)
+    r = Restrictions()
+    res = r.check(near_seg)
+    t_near = time_per_call(lambda: r.check(near_seg), n_single, ctx.repeats)
+    ctx.results.update(us_check_settle=t_near * 1e6)
+    print(
+        f"  check needing the exact settling   {t_near * 1e6:8.1f} us  (ok={res.ok}, bound={res.speed_error_bound:g})"
+    )
+    print(
+        f"  target settling check <= {_TARGET_US_SETTLE:.0f} us: {t_near * 1e6:.1f} us -> "
+        f"{_verdict(t_near * 1e6 <= _TARGET_US_SETTLE)}"
     )
     from trajext_gym.core import TrajectoryExtender
 

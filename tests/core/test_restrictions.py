@@ -10,7 +10,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from trajext_gym.core import _check_kernel as _kernel
 from trajext_gym.core import cases
+from trajext_gym.core._check_kernel import exact_max_s
 from trajext_gym.core.polynomial import PolySegment
 from trajext_gym.core.restrictions import LIMIT_NAMES, CheckResult, Restrictions
 from trajext_gym.core.solver import ExtensionSolver
@@ -400,3 +402,90 @@ def test_check_result_is_a_frozen_dataclass_equal_to_one_built_by_its_constructo
     # a result's margins are its own (not shared with another check)
     other = r.check(_parabola(0.3, 0.05, 1.7))
     assert other.margins is not res.margins
+
+
+# -- the exact speed settling (in the kernel) -----------------------------------------------------
+def _brute_max_s(c: np.ndarray, a: float, b: float, num: int = 20_001) -> tuple[float, float]:
+    """Dense brute force of ``max |v|^2`` on ``[a, b]`` and its own certified bound
+    ``h^2/8 max|s''|`` (``max|s''| <= sum_i |s''_i| max(|a|, |b|)^i``): the true maximum lies in
+    ``[brute, brute + bound]`` (up to rounding)."""
+    from numpy.polynomial import polynomial as P
+
+    n = c.shape[0] - 1
+    v = c[1:] * np.arange(1.0, n + 1.0)[:, None]
+    ts = np.linspace(a, b, num)
+    vx, vy = P.polyval(ts, v[:, 0]), P.polyval(ts, v[:, 1])
+    s = np.convolve(v[:, 0], v[:, 0]) + np.convolve(v[:, 1], v[:, 1])
+    d2 = P.polyder(s, 2) if s.shape[0] > 2 else np.zeros(1)
+    h = (b - a) / (num - 1)
+    return float((vx * vx + vy * vy).max()), h * h / 8.0 * float(
+        P.polyval(max(abs(a), abs(b)), np.abs(d2))
+    )
+
+
+@given(
+    st.lists(st.floats(-1.0, 1.0, allow_nan=False, allow_infinity=False), min_size=16, max_size=16),
+    st.integers(1, 7),
+    st.floats(0.5, 6.0),
+    st.integers(0, 2),
+)
+def test_settling_max_within_dense_brute_force_bound(
+    raw: list[float], degree: int, duration: float, rest: int
+) -> None:
+    c = (
+        np.array(raw[: 2 * (degree + 1)]).reshape(degree + 1, 2)
+        * (0.5 ** np.arange(degree + 1))[:, None]
+    )
+    if rest and degree >= 2:  # v = 0 at tau = 0 (rest = 1) or a double zero (rest = 2)
+        c[1 : 1 + rest] = 0.0
+    got = exact_max_s(c, 0.0, duration)
+    brute, bound = _brute_max_s(c, 0.0, duration)
+    tol = 1e-13 * max(brute, 1e-300)
+    assert brute - tol <= got <= brute + bound + tol
+
+
+def test_settling_degenerate_polynomials() -> None:
+    # zero velocity, constant velocity: |v|^2 constant (no roots to find)
+    assert exact_max_s(np.array([[0.3, -0.2]]), 0.0, 4.0) == 0.0
+    assert exact_max_s(np.array([[0.3, -0.2], [0.0, 0.0], [0.0, 0.0]]), 0.0, 4.0) == 0.0
+    assert exact_max_s(np.array([[0.0, 0.0], [0.3, -0.4], [0.0, 0.0]]), 0.0, 4.0) == pytest.approx(
+        0.25, rel=1e-15
+    )
+    # max at an endpoint (v = (0.1 + 0.1 t, 0.04 t), |v|^2 increasing): the end value
+    c = np.array([[0.0, 0.0], [0.1, 0.0], [0.05, 0.02]])
+    assert exact_max_s(c, 0.0, 3.0) == pytest.approx(0.4**2 + 0.12**2, rel=1e-14)
+    # a flat interior maximum: vx = 1 - (t - r)^4 / 2, s = 1 - u^4 + u^8 / 4 (s' has a triple
+    # root at r; numpy's companion roots put it ~1e-5 off, the kernel's at the rounding level)
+    r = 1.7
+    vx = np.polynomial.polynomial.polysub(
+        [1.0], 0.5 * np.polynomial.polynomial.polyfromroots([r] * 4)
+    )
+    c = np.zeros((6, 2))
+    c[1:, 0] = vx / np.arange(1.0, 6.0)
+    assert exact_max_s(c, r - 1.3, r + 1.2) == pytest.approx(1.0, rel=1e-15)  # |u| <= 1.3
+    # a double zero of v inside (v = (t - 1)^2 (t - 3): s' has a triple root at the stop t = 1);
+    # v' = (t - 1)(3t - 7): the local max of |v| at t = 7/3, |v| = (4/3)^2 (2/3) = 32/27
+    vx = np.polynomial.polynomial.polyfromroots([1.0, 1.0, 3.0])
+    c = np.zeros((5, 2))
+    c[1:, 0] = vx / np.arange(1.0, 5.0)
+    assert exact_max_s(c, 0.0, 2.9) == pytest.approx(9.0, rel=1e-14)  # |v(0)| = 3
+    assert exact_max_s(c, 1.5, 2.9) == pytest.approx((32.0 / 27.0) ** 2, rel=1e-14)
+
+
+@pytest.mark.parametrize("delta", [0.0, 1e-15, -1e-15, 1e-12, -1e-12, 1e-9, -1e-9])
+def test_max_speed_exactly_at_the_limit_is_settled(delta: float) -> None:
+    # speed max v_max (1 + delta) at the off-grid interior tau = 1.2345, within the bound
+    vm = 0.4 * (1.0 + delta)
+    c = _interior_max(vm)
+    r = Restrictions()
+    raw = _kernel.check_one(c, 0.0, 4.0, *r._kernel_args)
+    res = r.check(PolySegment(0.0, 4.0, c))
+    batch = r.check_batch(c[None], 4.0).result(0)
+    assert res.max_speed == pytest.approx(vm, rel=1e-13)
+    assert _bits(res.max_speed) == _bits(batch.max_speed) and res.ok is batch.ok
+    if raw[6]:  # settled: the verdict is the exact maximum's (bound 0)
+        assert res.speed_error_bound == 0.0
+    if abs(delta) >= 1e-12:  # beyond rounding of v_max: the verdict is the true one
+        assert res.ok is (delta < 0)
+    if delta < 0 and abs(delta) >= 1e-12:
+        assert raw[6]  # refined <= v_max < refined + bound: the settling ran

@@ -2,9 +2,11 @@
 
 One per-candidate function, :func:`_candidate`, does the whole check of one polynomial segment
 (grid, parabolic vertices, Newton refinement, curvature edge, standstill turn-rate limit,
-certified speed bound); :func:`check_one` and :func:`check_batch` both call it, so a single
-check and a batched one give the same floats bit for bit. Plain loops with Horner evaluation of
-the derivative polynomials; no fastmath (see :mod:`trajext_gym._jit`).
+certified speed bound) and, where the certified bound leaves the speed verdict open, the exact
+settling of :func:`_settle` (the maximum of ``|v|^2`` over the real roots of its derivative,
+found by :func:`_exact_max_s`); :func:`check_one` and :func:`check_batch` both call them, so a
+single check and a batched one give the same floats bit for bit. Plain loops with Horner
+evaluation of the derivative polynomials; no fastmath (see :mod:`trajext_gym._jit`).
 
 Layout of the per-candidate work buffers:
 
@@ -25,13 +27,15 @@ from numpy.typing import NDArray
 
 from trajext_gym._jit import njit
 
-__all__ = ["V_EPS", "check_batch", "check_one"]
+__all__ = ["V_EPS", "check_batch", "check_one", "exact_max_s"]
 
 # m/s: below this speed the turn rate uses its limit at a zero of v (see restrictions.py)
 V_EPS = 1e-5
 _EPS2 = V_EPS * V_EPS
 _TAYLOR_EPS = 1e-12  # a Taylor coefficient of v below this counts as zero
 _EDGE = 1.0 + 1e-9  # the curvature edge is refined onto |v|^2 = v_curv^2 (1 + 1e-9)
+_ROOT_ITER = 100  # iteration cap of one safeguarded Newton root (converges in ~5-10)
+_ROOT_TOL = 4.0 * 2.220446049250313e-16  # relative: a root's bracket / last step at ~2 ulp
 
 
 @njit
@@ -321,6 +325,170 @@ def _candidate(
     return max(best_s, 0.0), best_k, best_w, max(best_a, 0.0), eps_s
 
 
+# -- the exact speed settling ------------------------------------------------------------------
+
+
+@njit
+def _horner(p: NDArray[np.float64], m: int, t: float) -> float:
+    """``p[0] + p[1] t + ... + p[m-1] t^(m-1)`` by Horner's scheme."""
+    y = 0.0
+    for i in range(m - 1, -1, -1):
+        y = y * t + p[i]
+    return y
+
+
+@njit
+def _speed2(dv: NDArray[np.float64], n: int, t: float) -> float:
+    """``|v|^2 = vx^2 + vy^2`` at ``t`` (the same floats as ``_eval(dv, n, t)[0]``)."""
+    vx = vy = 0.0
+    for i in range(n - 1, -1, -1):
+        vx = vx * t + dv[0, i, 0]
+        vy = vy * t + dv[0, i, 1]
+    return vx * vx + vy * vy
+
+
+@njit
+def _deriv(
+    ds: NDArray[np.float64], k: int, d: int, dv: NDArray[np.float64], n: int, t: float
+) -> float:
+    """``s^(k)(t)`` of ``s = |v|^2``: ``2 v.a`` from the evaluated velocity and acceleration for
+    ``k = 1`` (relative accuracy next to a stop), else the expanded coefficients ``ds[k]``."""
+    if k == 1:
+        vx = vy = ax = ay = 0.0
+        for i in range(n - 1, -1, -1):
+            vx = vx * t + dv[0, i, 0]
+            vy = vy * t + dv[0, i, 1]
+            ax = ax * t + dv[1, i, 0]
+            ay = ay * t + dv[1, i, 1]
+        return 2.0 * (vx * ax + vy * ay)
+    return _horner(ds[k], d - k + 1, t)
+
+
+@njit
+def _root(
+    ds: NDArray[np.float64],
+    k: int,
+    d: int,
+    dv: NDArray[np.float64],
+    n: int,
+    lo: float,
+    hi: float,
+    f_lo: float,
+) -> float:
+    """The root in ``(lo, hi)`` of ``s^(k)``, monotone there with ``f_lo = s^(k)(lo)`` and
+    ``s^(k)(hi)`` of opposite (nonzero) signs: safeguarded Newton (derivative ``s^(k+1)``; a
+    bisection whenever the Newton point leaves the bracket or the step does not halve the one
+    before last), to ~2 ulp of the bracket or of the last step, at most ``_ROOT_ITER`` steps.
+    Always returns a point of ``[lo, hi]``."""
+    neg = f_lo < 0.0
+    x = 0.5 * (lo + hi)
+    dx_old = hi - lo
+    dx = dx_old
+    for _ in range(_ROOT_ITER):
+        f = _deriv(ds, k, d, dv, n, x)
+        if f == 0.0:
+            return x
+        if (f < 0.0) == neg:
+            lo = x
+        else:
+            hi = x
+        if hi - lo <= _ROOT_TOL * max(abs(lo), abs(hi)):
+            return x
+        xn = x - f / _horner(ds[k + 1], d - k, x)  # nan/inf on a zero slope: not in the bracket
+        if lo < xn < hi and abs(xn - x) < 0.5 * abs(dx_old):
+            dx_old = dx
+            dx = xn - x
+            x = xn
+            if abs(dx) <= _ROOT_TOL * abs(x):
+                return x
+        else:
+            dx_old = dx
+            dx = 0.5 * (hi - lo)
+            x = lo + dx
+    return x
+
+
+@njit
+def _exact_max_s(dv: NDArray[np.float64], n: int, a: float, b: float) -> float:
+    """Exact ``max |v|^2`` on ``[a, b]`` of the velocity ``dv[0]`` (``n`` coefficients per axis,
+    acceleration in ``dv[1]``): the largest ``vx^2 + vy^2`` over ``a``, ``b`` and the real roots
+    of ``s'`` in ``(a, b)``, ``s = |v|^2`` of degree ``d = 2(n-1)``.
+
+    The roots come from the top down: ``s^(d-1)`` is linear; the points found so far (``a``,
+    ``b`` and the roots of ``s^(d-1), ..., s^(k+1)`` in ``(a, b)``, sorted) cut ``[a, b]`` into
+    pieces on which ``s^(k)`` is monotone, so each piece holds at most one root of ``s^(k)``,
+    there exactly when the values at its ends have opposite signs; :func:`_root` solves it. The
+    maximum is taken over all the points (every one is an instant of ``[a, b]``, so its value is
+    attained; the roots of higher derivatives only add candidates, which also covers a root of
+    ``s'`` whose bracket is off by rounding: ``s`` is within ``|s'| * (the offset)`` of it)."""
+    d = 2 * (n - 1) if n >= 1 else 0
+    best = max(_speed2(dv, n, a), _speed2(dv, n, b))
+    if d < 2:  # constant velocity (or none): |v|^2 is constant
+        return best
+    ds = np.zeros((d + 1, d + 1))  # ds[k, i]: coefficient i of s^(k)
+    for m in range(d + 1):
+        w = 0.0
+        for i in range(max(0, m - n + 1), min(m, n - 1) + 1):
+            w += dv[0, i, 0] * dv[0, m - i, 0] + dv[0, i, 1] * dv[0, m - i, 1]
+        ds[0, m] = w
+    for k in range(1, d + 1):
+        for i in range(d - k + 1):
+            ds[k, i] = (i + 1) * ds[k - 1, i + 1]
+    cap = 2 + d * (d - 1) // 2
+    pts = np.empty(cap)
+    nxt = np.empty(cap)
+    pts[0] = a
+    pts[1] = b
+    m = 2
+    for k in range(d - 1, 0, -1):  # s^(k) is monotone between consecutive points
+        f_lo = _deriv(ds, k, d, dv, n, pts[0])
+        nxt[0] = pts[0]
+        q = 1
+        for i in range(m - 1):
+            lo = pts[i]
+            hi = pts[i + 1]
+            f_hi = _deriv(ds, k, d, dv, n, hi)
+            if (f_lo < 0.0 and f_hi > 0.0) or (f_lo > 0.0 and f_hi < 0.0):
+                r = _root(ds, k, d, dv, n, lo, hi, f_lo)
+                if lo < r < hi:
+                    nxt[q] = r
+                    q += 1
+            nxt[q] = hi
+            q += 1
+            f_lo = f_hi
+        pts, nxt = nxt, pts
+        m = q
+    for i in range(1, m - 1):
+        best = max(best, _speed2(dv, n, pts[i]))
+    return best
+
+
+@njit
+def _settle(
+    dv: NDArray[np.float64], n: int, a: float, b: float, best_s: float, v_max: float, code: int
+) -> tuple[float, float, int]:
+    """Exact speed verdict of a candidate (velocity and acceleration in ``dv``) whose refined
+    ``max |v|^2 = best_s <= v_max^2 < best_s + bound``: ``(max speed, bound 0, violation bits
+    with the speed bit decided)``."""
+    ms = math.sqrt(max(best_s, _exact_max_s(dv, n, a, b)))
+    return ms, 0.0, (code & ~1) | (1 if ms > v_max else 0)
+
+
+@njit
+def exact_max_s(c: NDArray[np.float64], a: float, b: float) -> float:
+    """Exact ``max |v|^2`` on ``[a, b]`` (local time) of the candidate ``c (n+1, 2)``: what the
+    settling of :func:`check_one` / :func:`check_batch` computes (for tests and benchmarks)."""
+    n = c.shape[0] - 1
+    dv = np.zeros((5, n + 1, 2))
+    for i in range(n):
+        for ax in range(2):
+            dv[0, i, ax] = (i + 1) * c[i + 1, ax]
+    for i in range(n - 1):
+        for ax in range(2):
+            dv[1, i, ax] = (i + 1) * dv[0, i + 1, ax]
+    return _exact_max_s(dv, n, a, b)
+
+
 @njit
 def _finish(
     best_s: float,
@@ -334,7 +502,8 @@ def _finish(
     a_max: float,
 ) -> tuple[float, float, float, float, float, int, bool]:
     """``(max speed, curvature, turn rate, acceleration, speed bound, violation bits, whether
-    the speed verdict needs the exact settling)`` (bit ``i``: limit ``LIMIT_NAMES[i]``)."""
+    the speed verdict needs the exact settling of :func:`_settle`)`` (bit ``i``: limit
+    ``LIMIT_NAMES[i]``)."""
     max_speed = math.sqrt(best_s)
     max_acc = math.sqrt(best_a)
     code = 0
@@ -363,8 +532,10 @@ def check_one(
     c_max: float,
     w_max: float,
     a_max: float,
-) -> tuple[float, float, float, float, float, int, bool, float]:
-    """Check one candidate ``c (n+1, 2)``: :func:`_finish` and the maximum of ``|v|^2``."""
+) -> tuple[float, float, float, float, float, int, bool]:
+    """Check one candidate ``c (n+1, 2)`` on ``[a, b]`` (local time): ``(max speed, curvature,
+    turn rate, acceleration, speed bound, violation bits, whether the speed was settled)``
+    (bit ``i``: limit ``LIMIT_NAMES[i]``; a settled candidate has bound 0)."""
     n = c.shape[0] - 1
     dv = np.zeros((5, n + 1, 2))
     g = np.empty((8, samples + 1))
@@ -373,7 +544,9 @@ def check_one(
         c, a, b, samples, vc2, c_max < math.inf, w_max < math.inf, a_max < math.inf, taus, dv, g
     )
     ms, mk, mw, ma, bound, code, settle = _finish(bs, bk, bw, ba, es, v_max, c_max, w_max, a_max)
-    return ms, mk, mw, ma, bound, code, settle, bs
+    if settle:
+        ms, bound, code = _settle(dv, n, a, b, bs, v_max, code)
+    return ms, mk, mw, ma, bound, code, settle
 
 
 @njit
@@ -391,10 +564,9 @@ def check_batch(
     mask: NDArray[np.bool_],
     ok: NDArray[np.bool_],
 ) -> int:
-    """Check ``K`` candidates ``c (K, n+1, 2)``: fills ``out (7, K)`` with the max speed,
-    curvature, turn rate, acceleration, speed bound, max ``|v|^2`` and 1.0 where the speed
-    verdict needs the exact settling (else 0.0), ``mask (K, 4)`` with the violations and
-    ``ok (K,)``. Returns how many candidates need the settling."""
+    """Check ``K`` candidates ``c (K, n+1, 2)`` as :func:`check_one` does each: fills
+    ``out (5, K)`` with the max speed, curvature, turn rate, acceleration and speed bound,
+    ``mask (K, 4)`` with the violations and ``ok (K,)``. Returns how many were settled."""
     k = c.shape[0]
     n = c.shape[1] - 1
     dv = np.zeros((5, n + 1, 2))
@@ -409,13 +581,13 @@ def check_batch(
         ms, mk, mw, ma, bound, code, settle = _finish(
             bs, bk, bw, ba, es, v_max, c_max, w_max, a_max
         )
+        if settle:
+            ms, bound, code = _settle(dv, n, a, b, bs, v_max, code)
         out[0, i] = ms
         out[1, i] = mk
         out[2, i] = mw
         out[3, i] = ma
         out[4, i] = bound
-        out[5, i] = bs
-        out[6, i] = 1.0 if settle else 0.0
         for q in range(4):
             mask[i, q] = ((code >> q) & 1) != 0
         ok[i] = code == 0

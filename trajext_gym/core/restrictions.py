@@ -29,10 +29,21 @@ loop (:mod:`trajext_gym.core._check_kernel`).
   point), and ``max|s''| <= sum_q |s''^(q)(mid)| r^q / q!`` (the exact Taylor form of the
   polynomial ``s''`` about the midpoint, ``r`` the half-length). The **speed verdict is exact**
   up to rounding: a candidate with ``max_speed <= v_max < max_speed + speed_error_bound`` is
-  resolved with the roots of ``s'`` (``numpy.polynomial``, in Python; rare, ~60 µs); a
-  candidate whose attained ``max_speed`` exceeds ``v_max`` is decided by it. In practice the
-  refined value agrees with a 10^6-point brute force to ~1e-12 m/s (measured on the segments of
-  the paper's Cases 1–4: <= 2e-13 m/s).
+  *settled* in the same kernel call: its ``max_speed`` becomes the largest ``|v|`` over the
+  interval's ends and the real roots of ``s'`` in it (then ``speed_error_bound = 0``); a
+  candidate whose attained ``max_speed`` exceeds ``v_max`` is decided by it. The roots are
+  found from the top derivative down: the roots of ``s^(k+1)`` (and of the higher ones) cut
+  the interval into pieces where ``s^(k)`` is monotone, and each piece whose ends differ in
+  sign holds one root, solved by safeguarded Newton (bisection fallback) to ~2 ulp; ``s'`` is
+  evaluated as ``2 v.a`` and ``s`` as ``vx^2 + vy^2``, as for the refined values
+  (``_check_kernel._exact_max_s``). Measured: it agrees with the ``numpy.polynomial`` roots of
+  ``s'`` (expanded ``s`` by ``polyval``) to <= 1.1e-15 of ``sum_i |s_i| max(|a|, |b|)^i``
+  (20,000 random and degenerate polynomials; tested to 1e-12), i.e. within that formulation's
+  own rounding, and on a LeaderFollow-v0 rollout to <= 6e-14 relative (there the kernel was the
+  accurate one: 2e-16 from a 50-digit reference, numpy 2e-14), with no verdict changed. ~1.6%
+  of a LeaderFollow-v0 random rollout's checks settle; such a check costs ~3.5 µs (~2.8 µs
+  without). In practice the refined value agrees with a 10^6-point brute force to ~1e-12 m/s
+  (measured on the segments of the paper's Cases 1–4: <= 2e-13 m/s).
 * **acceleration** (``|a|^2`` is a polynomial): the same vertex + Newton refinement (no bound).
 * **curvature and turn rate** (rational): the parabola vertex, then one quasi-Newton step (exact
   slope, the parabola's second derivative). The curvature also refines its best *edge*: of the
@@ -305,25 +316,16 @@ class Restrictions:
     # -- the work (the kernels of ``_check_kernel``) ---------------------------------------------
     def _check_one(self, c: FloatArray, a: float, b: float) -> CheckResult:
         """One candidate ``c (n+1, 2)`` (C-contiguous) on ``[a, b]`` (local time)."""
-        ms, mk, mw, ma, bound, code, settle, best_s = _kernel.check_one(c, a, b, *self._kernel_args)
-        if settle:
-            ms, bound, code = self._settle(c, a, b, best_s, code)
+        ms, mk, mw, ma, bound, code, _ = _kernel.check_one(c, a, b, *self._kernel_args)
         return _result(code, (ms, mk, mw, ma), self._limits, bound)
 
     def _check_local(self, c: FloatArray, a: float, b: float) -> BatchCheckResult:
         """Candidates ``c (K, n+1, 2)`` (C-contiguous) on ``[a, b]`` (local time)."""
         k = c.shape[0]
-        out = np.empty((7, k))
+        out = np.empty((5, k))
         mask = np.empty((k, len(LIMIT_NAMES)), dtype=bool)
         ok = np.empty(k, dtype=bool)
-        if _kernel.check_batch(c, a, b, *self._kernel_args, out, mask, ok):
-            for i in np.flatnonzero(out[6]).tolist():
-                code = sum(1 << q for q, bad in enumerate(mask[i].tolist()) if bad)
-                ms, bound, code = self._settle(c[i], a, b, float(out[5, i]), code)
-                out[0, i] = ms
-                out[4, i] = bound
-                mask[i, 0] = bool(code & 1)
-                ok[i] = code == 0
+        _kernel.check_batch(c, a, b, *self._kernel_args, out, mask, ok)
         return BatchCheckResult(
             ok=ok,
             max_speed=out[0],
@@ -334,41 +336,3 @@ class Restrictions:
             speed_error_bound=out[4],
             restrictions=self,
         )
-
-    def _settle(
-        self, c: FloatArray, a: float, b: float, best_s: float, code: int
-    ) -> tuple[float, float, int]:
-        """Exact speed verdict of a candidate whose refined ``max |v|^2 = best_s <= v_max^2 <
-        best_s + bound``: the maximum over the roots of ``(|v|^2)'``. Returns the max speed,
-        the bound (0) and the violation bits with the speed bit decided."""
-        n = c.shape[0] - 1
-        v = c[1:] * np.arange(1.0, n + 1.0)[:, None]  # velocity coefficients
-        s = np.convolve(v[:, 0], v[:, 0]) + np.convolve(v[:, 1], v[:, 1])
-        ms = math.sqrt(max(best_s, _exact_max_s(s, a, b)))
-        return ms, 0.0, (code & ~1) | (ms > self.v_max)
-
-
-def _exact_max_s(s_coeffs: FloatArray, a: float, b: float) -> float:
-    """Exact ``max s(tau)`` on ``[a, b]`` of the polynomial ``s_coeffs`` via the roots of ``s'``."""
-    from numpy.polynomial import polynomial as P
-
-    cand = [a, b]
-    der = P.polyder(s_coeffs)
-    k = der.shape[0]
-    while k and der[k - 1] == 0.0:  # trailing zeros off (``np.trim_zeros(der, "b")``)
-        k -= 1
-    der = der[:k]
-    if k > 1:
-        # every point of [a, b] gives an attained value, so clipped real parts are safe
-        cand.extend(min(max(r.real, a), b) for r in np.atleast_1d(P.polyroots(der)).tolist())
-    # ``P.polyval`` (Horner: ``c0 = c[-1] + x*0``, then ``c0 = c[-i] + c0*x``) on Python floats
-    coeffs = s_coeffs.tolist()
-    top = coeffs[-1]
-    rest = coeffs[-2::-1]
-    vals = []
-    for x in cand:
-        c0 = top + x * 0.0
-        for ci in rest:
-            c0 = ci + c0 * x
-        vals.append(c0)
-    return float(np.max(np.array(vals)))
