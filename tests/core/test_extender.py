@@ -348,3 +348,35 @@ def test_random_chains_keep_the_trajectory_c1(steps: list[tuple[float, float] | 
         if b > a and seg.degree > 0:
             assert ex.restrictions.check(seg).ok
     assert all(t in junctions or t == 0.0 for t in times)
+
+
+def test_results_are_the_documented_frozen_dataclasses_and_stop_point_is_the_stop_position() -> (
+    None
+):
+    """The hot path builds its results without the dataclass constructors: they must still
+    equal, print and freeze like the dataclasses; ``stop_point`` is ``stop_position``."""
+    import dataclasses
+
+    from trajext_gym.core.extender import ExtensionResult
+
+    ex = _paper_extender(Restrictions())
+    reasons = []
+    for wp in ([0.65, 0.0], [5.0, 0.0], [0.7, 0.1]):
+        res = ex.extend(wp)
+        reasons.append(res.reason)
+        fields = {f.name: getattr(res, f.name) for f in dataclasses.fields(ExtensionResult)}
+        assert res == ExtensionResult(**fields) and repr(res) == repr(ExtensionResult(**fields))
+        ev = res.evaluation
+        assert ev is not None
+        rebuilt = Evaluation(ev.ok, ev.segment, ev.check, ev.violations)
+        assert ev == rebuilt and repr(ev) == repr(rebuilt)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            res.accepted = not res.accepted  # type: ignore[misc]
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            ev.ok = not ev.ok  # type: ignore[misc]
+        x, y = ex.stop_point
+        assert type(x) is float and type(y) is float
+        assert np.array([x, y]).tobytes() == ex.stop_position.tobytes()
+        seg = ex.current_segment
+        assert seg is not None and ex.stop_position.tobytes() == seg.end_position.tobytes()
+    assert reasons == ["extended", "rejected", "restarted"]

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from trajext_gym.core import PiecewiseTrajectory, PolySegment, derivative_coeffs
+from trajext_gym.core.polynomial import held_path
 
 coeff_arrays = st.integers(1, 8).flatmap(
     lambda n1: arrays(np.float64, (n1, 2), elements=st.floats(-10, 10))
@@ -27,6 +28,28 @@ def test_evaluation_matches_numpy_polynomial(c: np.ndarray, t0: float, tau: floa
         batch = method(np.array([t, t]))
         assert batch.shape == (2, 2)
         np.testing.assert_allclose(batch[1], method(t))
+
+
+@given(
+    c=coeff_arrays,
+    t0=st.floats(-50, 50),
+    taus=st.lists(st.floats(0, 8), min_size=1, max_size=12),
+    tau_v=st.floats(0, 8),
+)
+def test_held_path_is_the_segment_held_at_its_end_bit_for_bit(
+    c: np.ndarray, t0: float, taus: list[float], tau_v: float
+) -> None:
+    seg = PolySegment(t0, 5.0, c)
+    times = t0 + np.asarray(taus)
+    pos, vel = held_path(seg.coeffs, seg.t0, seg.t_end, times, t0 + tau_v)
+    want = seg.position(np.minimum(times, seg.t_end))
+    assert pos.shape == (len(taus), 2) and pos.tobytes() == want.tobytes()
+    t_v = t0 + tau_v
+    want_v = seg.velocity(t_v) if t_v < seg.t_end else np.zeros(2)
+    assert vel.tobytes() == want_v.tobytes()
+    # past the end every position is the end point, bit for bit
+    end, _ = held_path(seg.coeffs, seg.t0, seg.t_end, np.array([seg.t_end + 1.0]), 0.0)
+    assert end[0].tobytes() == seg.end_position.tobytes()
 
 
 def test_derivative_coeffs_batched_and_degree_zero() -> None:

@@ -177,11 +177,19 @@ def test_batched_equals_one_by_one(
     batch = solver.next_coeffs_batch(prev, wps)
     assert batch.shape == (k, n + 1, 2)
     single = np.stack([solver.next_coeffs(prev, w) for w in wps])
-    np.testing.assert_allclose(batch, single, rtol=1e-12, atol=1e-12)
+    # the same float operations in the single, batched and segment paths: bit for bit
+    assert batch.tobytes() == single.tobytes()
+    seg = PolySegment(0.0, solver.duration, prev)
+    assert solver.next_segment(seg, wps[0]).coeffs.tobytes() == single[0].tobytes()
+    # and the affine map itself, against numpy's matrix product
+    ref = solver.G @ prev + solver.g[:, None] * wps[:, None, :]
+    np.testing.assert_allclose(batch, ref, rtol=1e-12, atol=1e-12)
     start = rng.uniform(-1, 1, size=2)
     rbatch = solver.restart_coeffs_batch(start, wps)
     rsingle = np.stack([solver.restart_coeffs(start, w) for w in wps])
-    np.testing.assert_allclose(rbatch, rsingle, rtol=1e-12, atol=1e-12)
+    assert rbatch.tobytes() == rsingle.tobytes()
+    rseg = solver.restart_segment(tuple(start.tolist()), tuple(wps[0].tolist()), 3.0)
+    assert rseg.coeffs.tobytes() == rsingle[0].tobytes() and rseg.t0 == 3.0
 
 
 @given(params=solver_params(), seed=st.integers(0, 2**32 - 1))
@@ -335,6 +343,18 @@ def test_bad_call_inputs() -> None:
         pytest.raises(ValueError, match="overflowed"),
     ):
         s.next_coeffs(np.full((6, 2), 1e308), [0.0, 0.0])
+    with pytest.raises(ValueError, match="overflowed"):
+        s.next_segment(PolySegment(0.0, 4.0, np.full((6, 2), 1e308)), [0.0, 0.0])
+    with pytest.raises(ValueError, match="overflowed"):
+        s.next_coeffs_batch(np.full((6, 2), 1e308), [[0.0, 0.0]])
+    # pairs of floats take a fast path: the same checks apply
+    with pytest.raises(ValueError, match="waypoint must be finite"):
+        s.next_segment(INITIAL_SEGMENT, (0.0, float("nan")))
+    with pytest.raises(ValueError, match="position must be finite"):
+        s.restart_segment((float("inf"), 0.0), (1.0, 0.0), t0=0.0)
+    np.testing.assert_array_equal(
+        s.restart_coeffs((0, 0), (1, 2)), s.restart_coeffs([0.0, 0.0], [1.0, 2.0])
+    )
     np.testing.assert_array_equal(s.G, g_before)  # the solver is unchanged
 
 

@@ -60,6 +60,28 @@ def test_wrongly_shaped_action_raises(make_env: Any, shape: tuple[int, ...]) -> 
         env.step(np.zeros(shape, dtype=np.float32))
 
 
+def test_every_action_container_gives_the_same_episode(make_env: Any) -> None:
+    """float32 arrays (the fast path), float64 arrays, lists, tuples and int arrays are the
+    same action: the same floats reach the env, the same episode follows."""
+    rng = np.random.default_rng(3)
+    acts = rng.uniform(-1.3, 1.3, (12, 2)).astype(np.float32)
+    acts[3] = [1.0, 0.0]  # one that int arrays represent exactly
+    forms = (
+        lambda x: x,
+        lambda x: x.astype(np.float64),
+        lambda x: x.tolist(),
+        lambda x: tuple(x.tolist()),
+    )
+    runs = []
+    for form in forms:
+        env = make_env(seed=8)
+        runs.append([env.step(form(a)) for a in acts])
+    for other in runs[1:]:
+        assert data_equivalence(runs[0], other, exact=True)
+    a, b = make_env(seed=8), make_env(seed=8)
+    assert data_equivalence(a.step(np.array([1, 0])), b.step(np.array([1.0, 0.0])), exact=True)
+
+
 def test_out_of_range_actions_are_clipped(make_env: Any) -> None:
     a, b = make_env(seed=2), make_env(seed=2)
     big = np.array([3.0, -7.0], dtype=np.float32)

@@ -84,3 +84,103 @@ def test_codec_target_to_action_requires_the_stop_flag_exactly_with_stop_action(
         CODEC.target_to_action(obs, [0.1, 0.0], stop=True)
     with pytest.raises(ValueError, match="entries"):
         CODEC.decode(obs[:-1])
+
+
+def _numpy_encode(codec: ObservationCodec, **kw: object) -> np.ndarray:
+    """The numpy formulation the compiled encoder replaced (an independent reference)."""
+    L, cfg = codec.layout, codec.config
+    h = float(kw["heading"])  # type: ignore[arg-type]
+    c, s = math.cos(h), math.sin(h)
+    o = np.empty(codec.size, dtype=np.float32)
+
+    def rot(v: object, scale: float) -> list[float]:
+        x, y = (float(q) for q in np.asarray(v, dtype=np.float64))
+        return [(c * x + s * y) * scale, (-s * x + c * y) * scale]
+
+    anchor = np.asarray(kw["anchor"], dtype=np.float64)
+    leader = np.asarray(kw["leader_position"], dtype=np.float64)
+    o[L["velocity"]] = rot(kw["velocity"], 1.0 / cfg.v_max)
+    o[L["anchor"]] = rot(anchor, 1.0 / codec.reach)
+    o[L["leader_position"]] = rot(leader, 1.0 / codec.far)
+    o[L["leader_velocity"]] = rot(kw["leader_velocity"], 1.0 / cfg.v_max)
+    o[L["leader_from_anchor"]] = rot(
+        [leader[0] - anchor[0], leader[1] - anchor[1]], 1.0 / codec.far
+    )
+    o[L["leader_visible"]] = 1.0 if kw["leader_visible"] else 0.0
+    o[L["leader_age"]] = float(kw["leader_age"]) / cfg.lost_time  # type: ignore[arg-type]
+    o[L["stopped"]] = 1.0 if kw["stopped"] else 0.0
+    o[L["time_to_stop"]] = float(kw["time_to_stop"]) / cfg.segment_duration  # type: ignore[arg-type]
+    o[L["prev_rejected"]] = 1.0 if kw["prev_rejected"] else 0.0
+    if "waypoints" in L:
+        o[L["waypoints"]] = np.ravel(
+            [rot(w, 1.0 / codec.reach) for w in np.asarray(kw["waypoints"]).reshape(-1, 2)]
+        )
+    o[L["lidar"]] = kw["lidar"]
+    o[L["lidar"]] *= 1.0 / cfg.world_config.lidar_range  # float32 scaling, as before
+    o[L["prev_action"]] = kw["prev_action"]
+    return np.clip(o, codec.low, codec.high)
+
+
+@pytest.mark.parametrize("m", [2, 4])
+@given(
+    heading=st.floats(-10.0, 10.0),
+    vecs=st.lists(st.tuples(coord, coord), min_size=6, max_size=6),
+    lidar=st.lists(st.floats(0.0, 12.0), min_size=N_RAYS, max_size=N_RAYS),
+    age=st.floats(0.0, 40.0),
+    tts=st.floats(0.0, 10.0),
+    flags=st.tuples(st.booleans(), st.booleans(), st.booleans()),
+)
+def test_compiled_encode_is_the_numpy_formulation_bit_for_bit(
+    m: int,
+    heading: float,
+    vecs: list[tuple[float, float]],
+    lidar: list[float],
+    age: float,
+    tts: float,
+    flags: tuple[bool, bool, bool],
+) -> None:
+    cfg = LeaderFollowConfig(m=m, n=m + 3)
+    codec = ObservationCodec(cfg)
+    kw: dict[str, object] = dict(
+        heading=heading,
+        velocity=np.array(vecs[0]),
+        anchor=vecs[1],  # a pair of floats is accepted as well as an array
+        waypoints=np.array(vecs[2 : 2 + max(0, m - 2)]).reshape(-1, 2),
+        leader_position=np.array(vecs[4]),
+        leader_velocity=vecs[5],
+        leader_visible=flags[0],
+        leader_age=age,
+        lidar=np.array(lidar),
+        stopped=flags[1],
+        time_to_stop=tts,
+        prev_action=np.clip(np.array(vecs[0]) / 10.0, -1.0, 1.0),
+        prev_rejected=flags[2],
+    )
+    got = codec.encode(**kw)  # type: ignore[arg-type]
+    assert got.dtype == np.float32 and got.tobytes() == _numpy_encode(codec, **kw).tobytes()
+    out = np.full(codec.size, np.nan, dtype=np.float32)
+    assert codec.encode(**kw, out=out) is out and out.tobytes() == got.tobytes()  # type: ignore[arg-type]
+
+
+def test_encode_rejects_wrongly_shaped_arrays() -> None:
+    good: dict[str, object] = dict(
+        heading=0.0,
+        velocity=np.zeros(2),
+        anchor=np.zeros(2),
+        waypoints=np.zeros((0, 2)),
+        leader_position=np.ones(2),
+        leader_velocity=np.zeros(2),
+        leader_visible=True,
+        leader_age=0.0,
+        lidar=np.ones(N_RAYS),
+        stopped=False,
+        time_to_stop=0.0,
+        prev_action=np.zeros(2),
+        prev_rejected=False,
+    )
+    CODEC.encode(**good)  # type: ignore[arg-type]
+    for key, bad in (("lidar", np.ones(N_RAYS - 1)), ("prev_action", np.zeros(3))):
+        with pytest.raises(ValueError, match=key):
+            CODEC.encode(**{**good, key: bad})  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="out"):
+        CODEC.encode(**good, out=np.empty(CODEC.size))  # type: ignore[arg-type]

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from trajext_gym.core.polynomial import PiecewiseTrajectory, PolySegment
 from trajext_gym.core.restrictions import BatchCheckResult, CheckResult, Restrictions
 from trajext_gym.core.solver import ExtensionSolver
+from trajext_gym.core.solver import _as_xy as _waypoint_xy  # (2,) -> two finite floats
 
 __all__ = [
     "BatchEvaluation",
@@ -59,6 +60,11 @@ class ExtenderState(enum.Enum):
 
     EXECUTE = "execute"
     STOP = "stop"
+
+
+# module-level aliases: ``ExtenderState.STOP`` costs an Enum class attribute lookup (~0.15 µs)
+_EXECUTE = ExtenderState.EXECUTE
+_STOP = ExtenderState.STOP
 
 
 @dataclass(frozen=True)
@@ -133,27 +139,61 @@ class ExtensionResult:
     candidates: int = 0
 
 
-def _waypoint(waypoint: ArrayLike, what: str = "waypoint") -> FloatArray:
-    w = np.asarray(waypoint, dtype=np.float64)
-    if w.shape != (2,):
-        raise ValueError(f"{what} must have shape (2,), got {w.shape}")
-    x, y = w.tolist()
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise ValueError(f"{what} must be finite, got {[x, y]}")
-    return w
+_new = object.__new__
 
 
-def _end_position(segment: PolySegment) -> FloatArray:
-    """``segment.end_position`` by scalar Horner (the same float operations, in the same order,
-    as :func:`~trajext_gym.core.polynomial.polyval_local`: bit-identical, without its array
-    overhead)."""
+def _evaluation(
+    ok: bool, segment: PolySegment | None, check: CheckResult | None, violations: tuple[str, ...]
+) -> Evaluation:
+    """``Evaluation(ok, segment, check, violations)`` without the frozen dataclass's per-field
+    ``object.__setattr__`` (the hot path builds one per decision; the same object)."""
+    e = _new(Evaluation)
+    d = e.__dict__
+    d["ok"] = ok
+    d["segment"] = segment
+    d["check"] = check
+    d["violations"] = violations
+    return e
+
+
+def _result(
+    accepted: bool,
+    state: ExtenderState,
+    segment: PolySegment | None,
+    evaluation: Evaluation | None,
+    reason: str,
+    t: float,
+    candidates: int,
+) -> ExtensionResult:
+    """``ExtensionResult(...)`` built as :func:`_evaluation` builds an ``Evaluation``."""
+    r = _new(ExtensionResult)
+    d = r.__dict__
+    d["accepted"] = accepted
+    d["state"] = state
+    d["segment"] = segment
+    d["evaluation"] = evaluation
+    d["reason"] = reason
+    d["t"] = t
+    d["candidates"] = candidates
+    return r
+
+
+def _end_xy(segment: PolySegment) -> tuple[float, float]:
+    """``segment.end_position`` as two floats by scalar Horner (the same float operations, in
+    the same order, as :func:`~trajext_gym.core.polynomial.polyval_local`: bit-identical,
+    without its array overhead)."""
     tau = (segment.t0 + segment.duration) - segment.t0
     rows = segment.coeffs.tolist()
     x, y = rows[-1]
     for cx, cy in rows[-2::-1]:
         x = x * tau + cx
         y = y * tau + cy
-    return np.array((x, y))
+    return x, y
+
+
+def _end_position(segment: PolySegment) -> FloatArray:
+    """``segment.end_position`` (bit-identical) as an array; see :func:`_end_xy`."""
+    return np.array(_end_xy(segment))
 
 
 class TrajectoryExtender:
@@ -233,17 +273,17 @@ class TrajectoryExtender:
             self._check_phase_segment(initial_segment, "initial_segment")
             self._current = initial_segment
             self._trajectory.append(initial_segment)
-            self._state = ExtenderState.EXECUTE
+            self._state = _EXECUTE
             self._t = initial_segment.t0 + solver.dt
             self._origin = initial_segment.t0
-            self._rest_position = initial_segment.end_position
+            self._set_rest(_end_xy(initial_segment))
         else:
             t0 = float(t0)
             if not math.isfinite(t0):
                 raise ValueError(f"t0 must be finite, got {t0}")
-            self._rest_position = _waypoint(start_position, "start_position")  # type: ignore[arg-type]
+            self._set_rest(_waypoint_xy(start_position, "start_position"))  # type: ignore[arg-type]
             self._current = None
-            self._state = ExtenderState.STOP
+            self._state = _STOP
             self._t = t0
             self._origin = t0
 
@@ -282,13 +322,24 @@ class TrajectoryExtender:
 
     @property
     def stop_position(self) -> FloatArray:
-        """Where the robot comes to rest if nothing more is accepted [m]."""
-        return self._rest_position.copy()
+        """Where the robot comes to rest if nothing more is accepted [m] (a fresh ``(2,)``)."""
+        return np.array(self._rest_xy)
+
+    @property
+    def stop_point(self) -> tuple[float, float]:
+        """:attr:`stop_position` as two floats (no array; for scalar hot paths)."""
+        return self._rest_xy
+
+    def _set_rest(self, xy: tuple[float, float]) -> None:
+        self._rest_xy = xy
 
     @property
     def at_rest(self) -> bool:
         """In STOP and the stop point is reached at the current decision time."""
-        return self._state is ExtenderState.STOP and self._t >= self.stop_time - _TIME_TOL
+        if self._state is not _STOP:
+            return False
+        cur = self._current
+        return self._t >= (self._origin if cur is None else cur.t_end) - _TIME_TOL
 
     @property
     def trajectory(self) -> PiecewiseTrajectory:
@@ -306,7 +357,7 @@ class TrajectoryExtender:
     def _query(self, t: ArrayLike, order: int) -> FloatArray:
         if len(self._trajectory) == 0:
             arr = np.asarray(t, dtype=np.float64)
-            base = self._rest_position if order == 0 else np.zeros(2)
+            base = np.array(self._rest_xy) if order == 0 else np.zeros(2)
             return np.broadcast_to(base, (*arr.shape, 2)).copy()
         return self._trajectory.position(t) if order == 0 else self._trajectory.velocity(t)
 
@@ -333,24 +384,33 @@ class TrajectoryExtender:
     def _evaluate_segment(self, segment: PolySegment) -> Evaluation:
         check = self._restrictions.check(segment)
         if not check.ok:
-            return Evaluation(False, segment, check, check.violations)
-        failed = self._validate(segment)
-        return Evaluation(not failed, segment, check, failed)
+            return _evaluation(False, segment, check, check.violations)
+        if self._validator is None:
+            return _evaluation(True, segment, check, ())
+        failed = tuple(self._validator(segment))
+        return _evaluation(not failed, segment, check, failed)
 
     def evaluate(self, waypoint: ArrayLike) -> Evaluation:
         """The candidate for ``waypoint`` at the current decision time and its verdict.
 
         No state change. Raises ``ValueError`` for a non-finite or mis-shaped waypoint.
         """
-        w = _waypoint(waypoint)
-        if self._state is ExtenderState.EXECUTE:
+        w = _waypoint_xy(waypoint)
+        if self._state is _EXECUTE:
             assert self._current is not None
             cand = self._solver.next_segment(self._current, w)
         elif self.at_rest:
-            cand = self._solver.restart_segment(self._rest_position, w, self._t)
+            cand = self._solver.restart_segment(self._rest_xy, w, self._t)
         else:
-            return Evaluation(False, None, None, ("coasting",))
-        return self._evaluate_segment(cand)
+            return _evaluation(False, None, None, ("coasting",))
+        # _evaluate_segment(cand), inlined (one call less on the hot path)
+        check = self._restrictions.check(cand)
+        if not check.ok:
+            return _evaluation(False, cand, check, check.violations)
+        if self._validator is None:
+            return _evaluation(True, cand, check, ())
+        failed = tuple(self._validator(cand))
+        return _evaluation(not failed, cand, check, failed)
 
     def evaluate_batch(self, waypoints: ArrayLike) -> BatchEvaluation:
         """Candidates and verdicts for ``waypoints (K, 2)`` in one vectorised call; no state change."""
@@ -362,11 +422,11 @@ class TrajectoryExtender:
             raise ValueError(f"waypoints must be finite; rows {bad[:10].tolist()} are not")
         k = w.shape[0]
         duration = self._solver.duration
-        if self._state is ExtenderState.EXECUTE:
+        if self._state is _EXECUTE:
             assert self._current is not None
             coeffs = self._solver.next_coeffs_batch(self._current.coeffs, w)
         elif self.at_rest:
-            coeffs = self._solver.restart_coeffs_batch(self._rest_position, w)
+            coeffs = self._solver.restart_coeffs_batch(self._rest_xy, w)
         else:
             return BatchEvaluation(
                 np.zeros(k, dtype=bool), None, self._t, duration, None, [("coasting",)] * k
@@ -395,28 +455,30 @@ class TrajectoryExtender:
     def _commit(self, segment: PolySegment, restart: bool) -> None:
         tr = self._trajectory
         t_j = float(segment.t0)
+        x, y = self._rest_xy
         if len(tr) == 0:
             if t_j > self._origin + _TIME_TOL:
-                tr.append(PolySegment.hold(self._rest_position, self._origin, t_j - self._origin))
+                org = self._origin
+                tr._append_trusted(PolySegment._trusted_hold(x, y, org, t_j - org), org, t_j)
         else:
             end = tr.t_end
             if t_j > end:
                 # standing since the last piece ended: hold at the rest point until the junction
                 # (what ``cut_and_append`` would insert, without its trajectory query: the last
                 # piece is the previous segment up to its own end, where the robot rests)
-                tr.append(PolySegment.hold(self._rest_position, end, t_j - end), end, t_j)
+                tr._append_trusted(PolySegment._trusted_hold(x, y, end, t_j - end), end, t_j)
         tr.cut_and_append(t_j, segment)
         self._current = segment
-        self._rest_position = _end_position(segment)
-        self._state = ExtenderState.EXECUTE
+        self._rest_xy = _end_xy(segment)
+        self._state = _EXECUTE
         self._k = 0 if restart else self._k + 1
 
     def _decide(self, evaluation: Evaluation | None, candidates: int) -> ExtensionResult:
         """Apply one decision at ``self._t`` and advance the decision time by ``dt``."""
         t = self._t
-        was_executing = self._state is ExtenderState.EXECUTE
+        was_executing = self._state is _EXECUTE
         if evaluation is None:
-            self._state = ExtenderState.STOP
+            self._state = _STOP
             reason = "none"
             result_seg = None
             accepted = False
@@ -427,10 +489,10 @@ class TrajectoryExtender:
             reason = "extended" if was_executing else "restarted"
             result_seg, accepted = evaluation.segment, True
         else:
-            self._state = ExtenderState.STOP
+            self._state = _STOP
             reason, result_seg, accepted = "rejected", None, False
         self._t = t + self._solver.dt
-        return ExtensionResult(accepted, self._state, result_seg, evaluation, reason, t, candidates)
+        return _result(accepted, self._state, result_seg, evaluation, reason, t, candidates)
 
     def extend(self, waypoint: ArrayLike | None) -> ExtensionResult:
         """One decision: extend with ``waypoint`` (or restart from rest when stopped).
@@ -464,7 +526,7 @@ class TrajectoryExtender:
             raise ValueError(f"max_candidates must be >= 1, got {max_candidates}")
         if time_budget is not None and not (math.isfinite(time_budget) and time_budget > 0.0):
             raise ValueError(f"time_budget must be finite and > 0 [s], got {time_budget!r}")
-        if self._state is ExtenderState.STOP and not self.at_rest:
+        if self._state is _STOP and not self.at_rest:
             return self._decide(Evaluation(False, None, None, ("coasting",)), 0)
         start = time.perf_counter()
         last: Evaluation | None = None
@@ -501,10 +563,10 @@ class TrajectoryExtender:
                     f"restart segment starts at {seg.t0:g} s, the decision time is {self._t:g} s"
                 )
             p0 = seg.position(seg.t0)
-            if not np.allclose(p0, self._rest_position, rtol=0.0, atol=1e-9):
+            if not np.allclose(p0, self._rest_xy, rtol=0.0, atol=1e-9):
                 raise ValueError(
                     f"restart segment starts at {p0.tolist()}, the robot rests at "
-                    f"{self._rest_position.tolist()}"
+                    f"{list(self._rest_xy)}"
                 )
             if not np.allclose(seg.velocity(seg.t0), 0.0, rtol=0.0, atol=1e-9):
                 raise ValueError("restart segment must start with zero velocity")

@@ -18,7 +18,15 @@ from typing import overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["PiecewiseTrajectory", "PolySegment", "derivative_coeffs", "polyval_local"]
+from trajext_gym._jit import njit
+
+__all__ = [
+    "PiecewiseTrajectory",
+    "PolySegment",
+    "derivative_coeffs",
+    "held_path",
+    "polyval_local",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -48,6 +56,54 @@ def polyval_local(coeffs: FloatArray, tau: FloatArray) -> FloatArray:
         out *= col
         out += c
     return out
+
+
+@njit
+def _held_path_kernel(
+    coeffs: FloatArray,
+    t0: float,
+    t_end: float,
+    times: FloatArray,
+    t_velocity: float,
+    out: FloatArray,
+    vel: FloatArray,
+) -> None:
+    n1 = coeffs.shape[0]
+    for k in range(times.shape[0]):
+        tau = min(times[k], t_end) - t0
+        x = coeffs[n1 - 1, 0]
+        y = coeffs[n1 - 1, 1]
+        for i in range(n1 - 2, -1, -1):
+            x = x * tau + coeffs[i, 0]
+            y = y * tau + coeffs[i, 1]
+        out[k, 0] = x
+        out[k, 1] = y
+    vx = 0.0
+    vy = 0.0
+    if t_velocity < t_end:
+        tau = t_velocity - t0
+        for i in range(n1 - 1, 0, -1):
+            vx = vx * tau + i * coeffs[i, 0]
+            vy = vy * tau + i * coeffs[i, 1]
+    vel[0] = vx
+    vel[1] = vy
+
+
+def held_path(
+    coeffs: FloatArray, t0: float, t_end: float, times: FloatArray, t_velocity: float
+) -> tuple[FloatArray, FloatArray]:
+    """Positions ``(N, 2)`` at ``times (N,)`` of a segment held at its end after ``t_end``, and
+    its velocity ``(2,)`` at ``t_velocity`` (zero from ``t_end`` on); one compiled call.
+
+    ``coeffs`` ``(n+1, 2)`` float64 in powers of ``tau = t - t0``. Positions are Horner's rule at
+    ``tau = min(t, t_end) - t0``: the same float operations, in the same order, as
+    :func:`polyval_local` (bit for bit, e.g. the end point equals ``end_position``); the
+    velocity is Horner's rule on ``i * c_i`` (as the derivative coefficients).
+    """
+    out = np.empty((times.shape[0], 2))
+    vel = np.empty(2)
+    _held_path_kernel(coeffs, t0, t_end, times, t_velocity, out, vel)
+    return out, vel
 
 
 def _as_time_array(t: ArrayLike) -> tuple[FloatArray, bool]:
@@ -109,6 +165,11 @@ class PolySegment:
         seg._coeffs = coeffs
         seg._derivs = None
         return seg
+
+    @classmethod
+    def _trusted_hold(cls, x: float, y: float, t0: float, duration: float) -> PolySegment:
+        """:meth:`hold` for trusted inputs (finite floats, ``duration > 0``), no validation."""
+        return cls._trusted(t0, duration, np.array(((x, y),)))
 
     def _derivatives(self) -> list[FloatArray]:
         """Position, velocity, acceleration, jerk coefficient arrays (computed once, cached)."""
@@ -249,6 +310,12 @@ class PiecewiseTrajectory:
         self._starts.append(a)
         self._ends.append(b)
 
+    def _append_trusted(self, segment: PolySegment, t_start: float, t_end: float) -> None:
+        """:meth:`append` for library code that guarantees contiguity and ``t_end >= t_start``."""
+        self._segments.append(segment)
+        self._starts.append(t_start)
+        self._ends.append(t_end)
+
     def cut_and_append(self, t_junction: float, segment: PolySegment) -> None:
         """Truncate the last piece at ``t_junction`` and append ``segment`` up to its end.
 
@@ -274,7 +341,10 @@ class PiecewiseTrajectory:
                 self._ends[-1],
                 t_junction,
             )
-        self.append(segment, t_junction, segment.t_end)
+        t_end = segment.t_end
+        if not t_end >= t_junction:
+            raise ValueError(f"piece must have t_end >= t_start, got [{t_junction}, {t_end}]")
+        self._append_trusted(segment, t_junction, t_end)
 
     # -- inspection ---------------------------------------------------------------------------
     @property

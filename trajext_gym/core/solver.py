@@ -29,6 +29,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajext_gym._jit import njit
 from trajext_gym.core.polynomial import PolySegment
 
 __all__ = ["CONTINUITIES", "OBJECTIVES", "ExtensionSolver", "literal_matrix", "literal_next_coeffs"]
@@ -91,13 +92,96 @@ def _qp_solution_map(a: FloatArray, q: FloatArray) -> FloatArray:
     return np.asarray(sol, dtype=np.float64)
 
 
-def _as_waypoint(waypoint: ArrayLike, what: str = "waypoint") -> FloatArray:
+# -- compiled affine maps (one kernel call per query) --------------------------------------------
+@njit
+def _affine_next(
+    big_g: FloatArray, g: FloatArray, prev: FloatArray, wx: float, wy: float, out: FloatArray
+) -> bool:
+    """``out[:] = G[:, :k] @ prev + outer(g, (wx, wy))`` for ``prev (k, 2)``, ``k <= n + 1``;
+    returns whether every result is finite.
+
+    Row ``i`` is ``(sum_j G[i, j] prev[j]) + g[i] w``, the sum in increasing ``j``: the batched
+    :func:`_affine_next_batch` does the very same float operations (bit-identical results).
+    """
+    n1 = big_g.shape[0]
+    k = prev.shape[0]
+    ok = True
+    for i in range(n1):
+        sx = 0.0
+        sy = 0.0
+        for j in range(k):
+            gij = big_g[i, j]
+            sx += gij * prev[j, 0]
+            sy += gij * prev[j, 1]
+        x = sx + g[i] * wx
+        y = sy + g[i] * wy
+        out[i, 0] = x
+        out[i, 1] = y
+        if not (np.isfinite(x) and np.isfinite(y)):
+            ok = False
+    return ok
+
+
+@njit
+def _affine_next_batch(
+    big_g: FloatArray, g: FloatArray, prev: FloatArray, w: FloatArray, out: FloatArray
+) -> bool:
+    """:func:`_affine_next` for ``K`` waypoints ``w (K, 2)`` into ``out (K, n+1, 2)``."""
+    n1 = big_g.shape[0]
+    k = prev.shape[0]
+    base = np.empty((n1, 2))
+    for i in range(n1):
+        sx = 0.0
+        sy = 0.0
+        for j in range(k):
+            gij = big_g[i, j]
+            sx += gij * prev[j, 0]
+            sy += gij * prev[j, 1]
+        base[i, 0] = sx
+        base[i, 1] = sy
+    ok = True
+    for c in range(w.shape[0]):
+        wx = w[c, 0]
+        wy = w[c, 1]
+        for i in range(n1):
+            x = base[i, 0] + g[i] * wx
+            y = base[i, 1] + g[i] * wy
+            out[c, i, 0] = x
+            out[c, i, 1] = y
+            if not (np.isfinite(x) and np.isfinite(y)):
+                ok = False
+    return ok
+
+
+@njit
+def _affine_restart(
+    r_pos: FloatArray,
+    r_wp: FloatArray,
+    px: float,
+    py: float,
+    wx: float,
+    wy: float,
+    out: FloatArray,
+) -> None:
+    """``out[:] = outer(r_pos, p) + outer(r_wp, w)``: the restart coefficients ``(n+1, 2)``."""
+    for i in range(r_pos.shape[0]):
+        out[i, 0] = r_pos[i] * px + r_wp[i] * wx
+        out[i, 1] = r_pos[i] * py + r_wp[i] * wy
+
+
+def _as_xy(waypoint: ArrayLike, what: str = "waypoint") -> tuple[float, float]:
+    """A finite ``(2,)`` point as two floats (``ValueError`` naming ``what`` otherwise)."""
+    if type(waypoint) is tuple and len(waypoint) == 2:  # fast path: a pair of floats
+        x, y = waypoint
+        if type(x) is float and type(y) is float and math.isfinite(x) and math.isfinite(y):
+            return x, y
     w = np.asarray(waypoint, dtype=np.float64)
     if w.shape != (2,):
         raise ValueError(f"{what} must have shape (2,), got {w.shape}")
-    if not (math.isfinite(w[0]) and math.isfinite(w[1])):
-        raise ValueError(f"{what} must be finite, got {w.tolist()}")
-    return w
+    x, y = w.tolist()
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f"{what} must be finite, got {[x, y]}")
+    return x, y
 
 
 def _as_waypoints(waypoints: ArrayLike) -> FloatArray:
@@ -123,7 +207,8 @@ class ExtensionSolver:
             (also acceleration).
 
     Needs ``n + 1 >= m + 3`` coefficients for C1 (``m + 4`` for C2). All matrices are
-    precomputed at construction; every call is an affine map. Attributes ``G`` (n+1, n+1) and
+    precomputed at construction; every call is an affine map (a compiled kernel: one call per
+    query; single and batched calls give the same floats bit for bit). Attributes ``G`` (n+1, n+1) and
     ``g`` (n+1,) are read-only: ``next = G @ prev + g[:, None] * waypoint[None, :]`` with ``prev``
     the previous coefficients (zero-padded to degree ``n``). Restarts from rest use a second
     precomputed map (:meth:`restart_coeffs`). Other attributes: ``n``, ``m``, ``dt``,
@@ -174,16 +259,16 @@ class ExtensionSolver:
         small_g.setflags(write=False)
         self._G = big_g
         self._g = small_g
-        self._g_col = np.ascontiguousarray(small_g[:, None])  # (n+1, 1) for broadcasting
-        self._g_col.setflags(write=False)
         self._min_prev_duration = self.duration * (1.0 - 1e-12)
-        self._ones = np.ones(2 * (n + 1))
         self._rho: float | None = None
         r_pos, r_wp = self._build_restart(q)
         r_pos.setflags(write=False)
         r_wp.setflags(write=False)
         self._r_pos = r_pos  # (n+1,): restart coeffs = outer(r_pos, position) + outer(r_wp, wp)
         self._r_wp = r_wp
+        # writeable private copies for the kernels (a read-only array costs more to pass)
+        self._Gk, self._gk = big_g.copy(), small_g.copy()
+        self._rk_pos, self._rk_wp = r_pos.copy(), r_wp.copy()
 
     # -- construction of the affine maps ----------------------------------------------------
     def _build_extension(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -274,14 +359,14 @@ class ExtensionSolver:
 
     @staticmethod
     def _check_result(out: FloatArray, p: FloatArray, w: FloatArray) -> None:
-        """Raise a ``ValueError`` naming the culprit if ``out`` is not finite.
+        """Raise a ``ValueError`` naming the culprit of a non-finite ``out``.
 
-        A NaN or inf anywhere in the inputs propagates to ``out`` (``0 * nan = nan``), so one
-        check of the result covers the inputs. The hot paths test the *sum* of ``out`` (a BLAS
-        dot, no FP warnings); a sum can overflow with finite terms, so this exact check decides.
+        A NaN or inf anywhere in the inputs propagates to ``out`` (``0 * nan = nan``), so the
+        kernels' exact finiteness test of the result covers the inputs; this is called only
+        when it failed, to name the culprit.
         """
         if np.isfinite(out).all():
-            return  # finite terms whose sum overflowed: fine
+            return
         if not np.all(np.isfinite(w)):
             raise ValueError(f"waypoint must be finite, got {w.tolist()}")
         if not np.all(np.isfinite(p)):
@@ -295,31 +380,29 @@ class ExtensionSolver:
             prev_coeffs: ``(n'+1, 2)`` coefficients of the current segment in its local time,
                 ``n' <= n`` (lower degrees are zero-padded).
             waypoint: ``(2,)`` designated waypoint [m], reached at the next segment's end.
+
+        The same floats, bit for bit, as :meth:`next_segment` and :meth:`next_coeffs_batch`.
         """
         p = np.asarray(prev_coeffs, dtype=np.float64)
         if p.ndim != 2 or p.shape[1] != 2 or not 1 <= p.shape[0] <= self.n + 1:
             self._prev_array(p)  # raises the precise error
-        w = np.asarray(waypoint, dtype=np.float64)
-        if w.shape != (2,):
-            raise ValueError(f"waypoint must have shape (2,), got {w.shape}")
-        if not (math.isfinite(w[0]) and math.isfinite(w[1])):
-            raise ValueError(f"waypoint must be finite, got {w.tolist()}")
-        out = np.dot(self._G if p.shape[0] == self.n + 1 else self._G[:, : p.shape[0]], p)
-        out += self._g_col * w
-        if not math.isfinite(np.dot(self._ones, out.ravel())):
-            self._check_result(out, p, w)
+        wx, wy = _as_xy(waypoint)
+        out = np.empty((self.n + 1, 2))
+        if not _affine_next(self._Gk, self._gk, p, wx, wy, out):
+            self._check_result(out, p, np.array((wx, wy)))
         return out
 
     def next_coeffs_batch(self, prev_coeffs: ArrayLike, waypoints: ArrayLike) -> FloatArray:
-        """Candidate next coefficients ``(K, n+1, 2)`` for ``K`` waypoints ``(K, 2)``, one call."""
+        """Candidate next coefficients ``(K, n+1, 2)`` for ``K`` waypoints ``(K, 2)``, one call.
+
+        Row ``k`` is bit for bit ``next_coeffs(prev_coeffs, waypoints[k])``.
+        """
         p = self._prev_array(prev_coeffs)
         if not np.all(np.isfinite(p)):
             raise ValueError("prev_coeffs must be finite (found NaN or inf)")
         w = _as_waypoints(waypoints)
-        big_g = self._G if p.shape[0] == self.n + 1 else self._G[:, : p.shape[0]]
-        base = big_g @ p  # (n+1, 2)
-        out = base[None, :, :] + self._g_col[None, :, :] * w[:, None, :]
-        if not np.all(np.isfinite(out)):
+        out = np.empty((w.shape[0], self.n + 1, 2))
+        if not _affine_next_batch(self._Gk, self._gk, p, w, out):
             raise ValueError("next segment coefficients overflowed (non-finite result)")
         return out
 
@@ -328,7 +411,7 @@ class ExtensionSolver:
 
         It starts at the junction ``segment.t0 + dt`` and lasts ``m * dt``. ``segment`` must last
         at least ``m * dt`` (its waypoints up to local ``m * dt`` are carried over) and have
-        degree ``<= n``.
+        degree ``<= n``. One compiled affine map (:meth:`next_coeffs`'s floats).
         """
         if not isinstance(segment, PolySegment):
             raise ValueError(f"segment must be a PolySegment, got {type(segment).__name__}")
@@ -341,15 +424,10 @@ class ExtensionSolver:
             raise ValueError(
                 f"previous segment lasts {segment.duration:g} s < m*dt = {self.duration:g} s"
             )
-        w = np.asarray(waypoint, dtype=np.float64)
-        if w.shape != (2,):
-            raise ValueError(f"waypoint must have shape (2,), got {w.shape}")
-        if not (math.isfinite(w[0]) and math.isfinite(w[1])):
-            raise ValueError(f"waypoint must be finite, got {w.tolist()}")
-        out = np.dot(self._G if c.shape[0] == self.n + 1 else self._G[:, : c.shape[0]], c)
-        out += self._g_col * w
-        if not math.isfinite(np.dot(self._ones, out.ravel())):  # cheap; exact check on failure
-            self._check_result(out, c, w)
+        wx, wy = _as_xy(waypoint)
+        out = np.empty((self.n + 1, 2))
+        if not _affine_next(self._Gk, self._gk, c, wx, wy, out):
+            self._check_result(out, c, np.array((wx, wy)))
         return PolySegment._trusted(segment.t0 + self.dt, self.duration, out)
 
     # -- restart from rest ------------------------------------------------------------------
@@ -357,15 +435,18 @@ class ExtensionSolver:
         """Coefficients ``(n+1, 2)`` from rest at ``position`` to ``waypoint`` at ``tau = m dt``.
 
         Zero velocity at both ends (C2: zero initial acceleration too); the free coefficients
-        follow ``objective`` (min-norm: minimum norm of ``A1..An``).
+        follow ``objective`` (min-norm: minimum norm of ``A1..An``). Row ``i`` is
+        ``r_pos[i] * position + r_wp[i] * waypoint`` (as :meth:`restart_coeffs_batch`).
         """
-        p = _as_waypoint(position, "position")
-        w = _as_waypoint(waypoint)
-        return np.multiply.outer(self._r_pos, p) + np.multiply.outer(self._r_wp, w)
+        px, py = _as_xy(position, "position")
+        wx, wy = _as_xy(waypoint)
+        out = np.empty((self.n + 1, 2))
+        _affine_restart(self._rk_pos, self._rk_wp, px, py, wx, wy, out)
+        return out
 
     def restart_coeffs_batch(self, position: ArrayLike, waypoints: ArrayLike) -> FloatArray:
         """Restart candidates ``(K, n+1, 2)`` from rest at ``position`` for ``K`` waypoints."""
-        p = _as_waypoint(position, "position")
+        p = np.array(_as_xy(position, "position"))
         w = _as_waypoints(waypoints)
         base = np.multiply.outer(self._r_pos, p)
         return base[None, :, :] + self._r_wp[None, :, None] * w[:, None, :]
@@ -375,7 +456,11 @@ class ExtensionSolver:
         t0 = float(t0)
         if not math.isfinite(t0):
             raise ValueError(f"t0 must be finite, got {t0}")
-        return PolySegment._trusted(t0, self.duration, self.restart_coeffs(position, waypoint))
+        px, py = _as_xy(position, "position")
+        wx, wy = _as_xy(waypoint)
+        out = np.empty((self.n + 1, 2))
+        _affine_restart(self._rk_pos, self._rk_wp, px, py, wx, wy, out)
+        return PolySegment._trusted(t0, self.duration, out)
 
 
 # -- the paper-literal absolute-time formulation (tests and benchmarks only) ------------------

@@ -15,12 +15,12 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from trajext_gym.core.extender import BatchEvaluation, ExtenderState, TrajectoryExtender
-from trajext_gym.core.polynomial import PolySegment
+from trajext_gym.core.polynomial import PolySegment, held_path
 from trajext_gym.core.restrictions import LIMIT_NAMES, CheckResult, Restrictions
 from trajext_gym.core.solver import ExtensionSolver
 from trajext_gym.envs.config import LeaderFollowConfig
 from trajext_gym.envs.observation import ObservationCodec
-from trajext_gym.envs.reward import StepOutcome, reward_terms
+from trajext_gym.envs.reward import step_reward_terms
 from trajext_gym.world.world import SweepHit, World
 
 __all__ = ["VIOLATION_NAMES", "LeaderFollowEnv", "WaypointBatchCheck", "WaypointCheck"]
@@ -33,9 +33,9 @@ and ``"coasting"`` (STOP state but the robot has not reached its stop point yet,
 no restart is possible before it stands still; reported by the what-if checks only — ``step``
 flags it as ``info["coasting"]`` and does not count it as a rejection)."""
 
-_STATE_NAMES: dict[ExtenderState, str] = {
-    st: st.name for st in ExtenderState
-}  # (Enum.name is slow)
+_STOP = ExtenderState.STOP  # (Enum attribute lookup, Enum.name and Enum hashing are slow)
+_STOP_NAME = _STOP.name  # info["state"]
+_EXECUTE_NAME = ExtenderState.EXECUTE.name
 _HEADING_SPEED = 1e-3  # m/s: below this the velocity direction is not trusted as the heading
 
 
@@ -268,6 +268,8 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._ext: TrajectoryExtender | None = None
         self._heading = 0.0
         self._renderer: Any = None
+        self._no_wps = np.zeros((0, 2))
+        self._action_shape = (cfg.action_dim,)
         # per-episode state (set by _reset_state)
         self._prev_action: FloatArray
         self._prev_rejected: bool
@@ -320,7 +322,7 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._seen_time = 0.0
         self._visible = True
         d = float(math.hypot(*(lp - p0)))
-        obs = self._observe()
+        obs = self._observe(self._ext)
         info = {"distance_to_leader": d, "leader_visible": True, "t": 0.0}
         if self.render_mode == "human":
             self.render()
@@ -331,22 +333,27 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
         """Designate the next waypoint and simulate Δt (see the class docstring)."""
         ext = self._require()
-        a = self._clip_action(action)
+        a = self._clip_values(action)
         cfg = self.config
         world = self.world
         t0 = ext.t
         prev_seg = ext.current_segment
         stop_req = cfg.stop_action and a[2] > 0.0
+        violations: tuple[str, ...] = ()
         if stop_req:
-            waypoint = ext.stop_position
+            wx, wy = ext.stop_point
             result = ext.extend(None)
-            violations: tuple[str, ...] = ()
         else:
-            waypoint = self._waypoint(a[:2])
-            result = ext.extend(waypoint)
+            # waypoint = anchor + R(heading) · S · a[:2] (as _waypoint_xy, inlined)
+            c, s = math.cos(self._heading), math.sin(self._heading)
+            x, y = a[0] * cfg.action_scale, a[1] * cfg.action_scale
+            ax, ay = ext.stop_point
+            wx, wy = ax + c * x - s * y, ay + s * x + c * y
+            result = ext.extend((wx, wy))
             ev = result.evaluation
-            violations = () if result.accepted or ev is None else tuple(ev.violations)
-        accepted = bool(result.accepted)
+            if not result.accepted and ev is not None:
+                violations = tuple(ev.violations)
+        accepted = result.accepted
         # coasting (STOP, m > 2, not yet at rest): no candidate exists, nothing was rejected
         coasting = result.reason == "coasting"
         if coasting:
@@ -365,10 +372,14 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             nx, ny = self._acceleration(result.segment, t0)
             accel_jump = math.hypot(nx - ox, ny - oy)
 
-        # the leader walks Δt; the robot drives the committed trajectory
         # the leader walks Δt and yields to the robot, which drives its committed trajectory
         times = world.leader_times(cfg.dt)
-        robot_path = self._positions(times)
+        # the robot drives the current segment, then holds its end (see _drive)
+        seg = result.segment if accepted else prev_seg  # (= ext.current_segment)
+        if seg is None:
+            robot_path, v1 = self._drive(ext, times, t1)
+        else:
+            robot_path, v1 = held_path(seg.coeffs, seg.t0, seg.t_end, times, t1)
         times, leader_path = world.step_leader(cfg.dt, self.np_random, robot_path=robot_path)
         collision_with = ""
         end_position = robot_path[-1]
@@ -385,41 +396,37 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         # sensing the leader
         leader = world.leader
         lp = leader.position
-        dist = float(math.hypot(float(lp[0] - end_position[0]), float(lp[1] - end_position[1])))
-        self._visible = dist <= cfg.sight_range and world.line_of_sight(end_position, lp)
-        if self._visible:
+        px, py = end_position.tolist()
+        lx, ly = lp.tolist()
+        dist = math.hypot(lx - px, ly - py)
+        visible = bool(dist <= cfg.sight_range and world.line_of_sight(end_position, lp))
+        self._visible = visible
+        if visible:
             self._seen_position = lp.copy()
             self._seen_velocity = leader.velocity.copy()
             self._seen_time = t1
         lost = dist > cfg.lost_distance or (t1 - self._seen_time) > cfg.lost_time
 
         # heading for the next decision
-        v1 = self._velocity(t1)
-        self._pos = np.array(end_position, dtype=np.float64)
+        self._pos = end_position.copy()
         self._vel = v1
-        if math.hypot(float(v1[0]), float(v1[1])) > _HEADING_SPEED:
-            self._heading = math.atan2(float(v1[1]), float(v1[0]))
+        vx, vy = v1.tolist()
+        if math.hypot(vx, vy) > _HEADING_SPEED:
+            self._heading = math.atan2(vy, vx)
 
         at_rest = ext.at_rest
-        outcome = StepOutcome(
-            distance=dist,
-            rejected=rejected,
-            at_rest=at_rest,
-            leader_standing=bool(leader.is_standing),
-            accel_jump=accel_jump,
-            collision=collision,
-            leader_lost=lost,
+        rewards = step_reward_terms(
+            dist, rejected, at_rest, bool(leader.is_standing), accel_jump, collision, lost, cfg
         )
-        rewards = reward_terms(outcome, cfg)
-        reward = float(sum(rewards.values()))
+        reward = sum(rewards.values())  # (a float: all terms are floats)
         terminated = collision or lost
 
         err = abs(dist - cfg.follow_distance)
         self._err_sum += err
         self._n_steps += 1
-        self._prev_action[:] = a
+        self._prev_action = np.array(a)
         self._prev_rejected = rejected
-        self._last_waypoint = np.asarray(waypoint, dtype=np.float64).copy()
+        self._last_waypoint = waypoint = np.array((wx, wy))
         self._last_rejected = (
             result.evaluation.segment if rejected and result.evaluation is not None else None
         )
@@ -427,28 +434,26 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._last_failed = violations
         self._last_collision = collision_with
 
-        obs = self._observe()
+        obs = self._observe(ext)
         info: dict[str, Any] = {
             "t": t1,
             "accepted": accepted,
             "restriction_failed": rejected,
             "failed_restrictions": violations,
-            "voluntary_stop": bool(stop_req),
+            "voluntary_stop": stop_req,
             "coasting": coasting,
-            "stopped": bool(at_rest),
-            "state": _STATE_NAMES[ext.state],
+            "stopped": at_rest,
+            "state": _STOP_NAME if result.state is _STOP else _EXECUTE_NAME,
             "collision": collision,
             "collision_with": collision_with,
-            "leader_lost": bool(lost),
-            "leader_visible": bool(self._visible),
+            "leader_lost": lost,
+            "leader_visible": visible,
             "distance_to_leader": dist,
             "distance_error": err,
             "cost": 1.0 if (rejected or collision) else 0.0,
             "rewards": rewards,
-            "waypoint": self._last_waypoint.copy(),
-            "is_success": bool(
-                not terminated and self._err_sum / self._n_steps < cfg.success_tolerance
-            ),
+            "waypoint": waypoint.copy(),
+            "is_success": not terminated and self._err_sum / self._n_steps < cfg.success_tolerance,
         }
         if self.render_mode == "human":
             self.render()
@@ -605,23 +610,37 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             raise gym.error.ResetNeeded("call reset() before using the environment")
         return self._ext
 
-    def _clip_action(self, action: ArrayLike) -> FloatArray:
-        a = np.asarray(action, dtype=np.float64)
-        dim = self.config.action_dim
-        if a.shape != (dim,):
-            raise ValueError(f"action must have shape ({dim},), got {a.shape}")
-        vals = a.tolist()
-        for x in vals:
-            if not math.isfinite(x):
-                raise ValueError(f"action must be finite, got {vals}")
-        return np.array([min(max(x, -1.0), 1.0) for x in vals])
+    def _clip_values(self, action: ArrayLike) -> list[float]:
+        """The action as floats clipped to [-1, 1]; ``ValueError`` for a bad shape or NaN/inf."""
+        shape = self._action_shape
+        if type(action) is np.ndarray and action.dtype.char in "fd" and action.shape == shape:
+            vals: list[float] = action.tolist()  # float32/64 -> the same floats as via float64
+        else:
+            arr = np.asarray(action, dtype=np.float64)
+            if arr.shape != shape:
+                raise ValueError(f"action must have shape ({shape[0]},), got {arr.shape}")
+            vals = arr.tolist()
+        for i, x in enumerate(vals):  # one comparison per in-range value (NaN fails it too)
+            if not -1.0 <= x <= 1.0:
+                if not math.isfinite(x):
+                    bad = np.asarray(action, dtype=np.float64).tolist()
+                    raise ValueError(f"action must be finite, got {bad}")
+                vals[i] = -1.0 if x < -1.0 else 1.0
+        return vals
 
-    def _waypoint(self, a2: FloatArray) -> FloatArray:
+    def _clip_action(self, action: ArrayLike) -> FloatArray:
+        return np.array(self._clip_values(action))
+
+    def _waypoint_xy(self, ext: TrajectoryExtender, a0: float, a1: float) -> tuple[float, float]:
+        """``anchor + R(heading) · action_scale · (a0, a1)`` as two floats [m]."""
         c, s = math.cos(self._heading), math.sin(self._heading)
         S = self.config.action_scale
-        x, y = float(a2[0]) * S, float(a2[1]) * S
-        anchor = self._require().stop_position
-        return np.array([anchor[0] + c * x - s * y, anchor[1] + s * x + c * y])
+        x, y = a0 * S, a1 * S  # (inlined in step: keep the two identical)
+        ax, ay = ext.stop_point
+        return ax + c * x - s * y, ay + s * x + c * y
+
+    def _waypoint(self, a2: FloatArray) -> FloatArray:
+        return np.array(self._waypoint_xy(self._require(), float(a2[0]), float(a2[1])))
 
     def _waypoints(self, a2: FloatArray) -> FloatArray:
         c, s = math.cos(self._heading), math.sin(self._heading)
@@ -650,84 +669,82 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             return None  # standing still at a point that was reached without contact
         return self.world.sweep(seg, lo, hi)
 
-    def _positions(self, times: FloatArray) -> FloatArray:
-        """Robot positions ``(N, 2)`` at ``times`` >= the last junction (no earlier).
+    @staticmethod
+    def _drive(
+        ext: TrajectoryExtender, times: FloatArray, t: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """Robot positions ``(N, 2)`` at ``times`` and velocity ``(2,)`` at ``t`` [m/s], all
+        >= the last junction (no earlier); one compiled call.
 
         From the last committed segment alone: it is driven from its junction to its end, and
         the robot holds its end point afterwards (the extender's invariant; tested against
-        ``TrajectoryExtender.position``) — cheaper than querying the piecewise trajectory.
+        ``TrajectoryExtender.position``/``velocity``) — cheaper than querying the piecewise
+        trajectory. The held end point is bit for bit the stop position.
         """
-        ext = self._require()
         seg = ext.current_segment
-        out = np.empty((times.shape[0], 2))
         if seg is None:
-            out[:] = ext.stop_position
-            return out
-        t_end = seg.t_end
-        if float(times[0]) >= t_end:
-            # standing at the segment's end: every row is that end point, which is the stop
-            # position (the same Horner evaluation at tau = t_end - t0, computed on commit)
-            out[:] = ext.stop_position
-            return out
-        tau = np.minimum(times, t_end) - seg.t0
-        c = seg.coeffs
-        out[:] = c[-1]
-        col = tau[:, None]
-        for row in c[-2::-1]:
-            out *= col
-            out += row
-        return out
+            out = np.empty((times.shape[0], 2))
+            out[:] = ext.stop_point
+            return out, np.zeros(2)
+        return held_path(seg.coeffs, seg.t0, seg.t_end, times, t)
+
+    def _positions(self, times: FloatArray) -> FloatArray:
+        """Robot positions ``(N, 2)`` at ``times`` >= the last junction (see :meth:`_drive`)."""
+        return self._drive(self._require(), np.asarray(times, dtype=np.float64), math.inf)[0]
 
     def _velocity(self, t: float) -> FloatArray:
         """Robot velocity [m/s] at time ``t`` >= the last junction (0 after the stop point)."""
-        ext = self._require()
-        seg = ext.current_segment
-        if seg is None or t >= seg.t_end:
-            return np.zeros(2)
-        tau = t - seg.t0
-        vx = vy = 0.0
-        rows = seg.coeffs.tolist()
-        for i in range(len(rows) - 1, 0, -1):
-            vx = vx * tau + i * rows[i][0]
-            vy = vy * tau + i * rows[i][1]
-        return np.array((vx, vy))
+        return self._drive(self._require(), np.empty(0), float(t))[1]
 
     @staticmethod
     def _acceleration(seg: PolySegment, t: float) -> tuple[float, float]:
-        """Acceleration [m/s²] of ``seg`` at absolute time ``t`` (scalar Horner on its coeffs)."""
+        """Acceleration [m/s²] of ``seg`` at absolute time ``t`` (scalar Horner on its coeffs).
+
+        At ``seg.t0`` (a new segment's junction) it is ``2 c_2``: what Horner's rule gives
+        there, up to the sign of a zero result.
+        """
         tau = t - seg.t0
+        c = seg.coeffs
+        if tau == 0.0:
+            if c.shape[0] < 3:
+                return 0.0, 0.0
+            x, y = c[2].tolist()
+            return 2 * x, 2 * y
         ax = ay = 0.0
-        rows = seg.coeffs.tolist()
+        rows = c.tolist()
         for i in range(len(rows) - 1, 1, -1):
             k = i * (i - 1)
             ax = ax * tau + k * rows[i][0]
             ay = ay * tau + k * rows[i][1]
         return ax, ay
 
-    def _observe(self) -> NDArray[np.float32]:
-        ext = self._require()
+    def _observe(self, ext: TrajectoryExtender | None = None) -> NDArray[np.float32]:
+        """The observation at the current decision time (``ext``: the extender, if at hand)."""
+        if ext is None:
+            ext = self._require()
         cfg = self.config
         t = ext.t
         p = self._pos
-        v = self._vel
-        anchor = ext.stop_position
+        px, py = p.tolist()
+        ax, ay = ext.stop_point
         if cfg.m >= 3:
             times = t + cfg.dt * np.arange(1, cfg.m - 1, dtype=np.float64)
             wps = self._positions(times) - p[None, :]
         else:
-            wps = np.zeros((0, 2))
+            wps = self._no_wps
         self._lidar = self.world.lidar(p, self._heading)
+        sx, sy = self._seen_position.tolist()
         return self.codec.encode(
             heading=self._heading,
-            velocity=v,
-            anchor=anchor - p,
+            velocity=self._vel,
+            anchor=(ax - px, ay - py),
             waypoints=wps,
-            leader_position=self._seen_position - p,
+            leader_position=(sx - px, sy - py),
             leader_velocity=self._seen_velocity,
             leader_visible=self._visible,
             leader_age=t - self._seen_time,
             lidar=self._lidar,
-            stopped=ext.state == ExtenderState.STOP,
+            stopped=ext.state is _STOP,
             time_to_stop=max(0.0, ext.stop_time - t),
             prev_action=self._prev_action,
             prev_rejected=self._prev_rejected,

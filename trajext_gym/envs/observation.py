@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajext_gym._jit import njit
 from trajext_gym.envs.config import LeaderFollowConfig
 
 __all__ = [
@@ -35,6 +36,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+Vec2 = FloatArray | tuple[float, float]  # a world-frame 2-vector: a (2,) array or two floats
 
 
 @dataclass(frozen=True)
@@ -120,6 +122,82 @@ def target_to_action(
     return a.astype(np.float32)
 
 
+@njit
+def _encode_kernel(
+    o: NDArray[np.float32],
+    idx: NDArray[np.intp],
+    k: FloatArray,
+    c: float,
+    s: float,
+    vx: float,
+    vy: float,
+    ax: float,
+    ay: float,
+    lx: float,
+    ly: float,
+    ux: float,
+    uy: float,
+    visible: float,
+    age: float,
+    stopped: float,
+    time_to_stop: float,
+    prev_rejected: float,
+    lidar: FloatArray,
+    prev_action: FloatArray,
+    waypoints: FloatArray,
+) -> None:
+    """Fill ``o``: the 15 scalar slots ``idx[:15]``, lidar from ``idx[15]``, prev_action from
+    ``idx[16]``, waypoints from ``idx[17]``; then clip to ``[low, high]`` (float32).
+
+    ``k`` = (1/v_max, 1/reach, 1/far, lost_time, segment_duration, 1/lidar_range, then the
+    ``size`` lower and the ``size`` upper bounds: float32 values, exact in float64). The float
+    operations are those of the numpy formulation: float64 values rounded once to float32,
+    except the lidar, scaled in float32 (``o[lidar] = ranges; o[lidar] *= 1/lidar_range``).
+    """
+    inv_v = k[0]
+    inv_reach = k[1]
+    inv_far = k[2]
+    fx = lx - ax
+    fy = ly - ay
+    o[idx[0]] = np.float32((c * vx + s * vy) * inv_v)
+    o[idx[1]] = np.float32((-s * vx + c * vy) * inv_v)
+    o[idx[2]] = np.float32((c * ax + s * ay) * inv_reach)
+    o[idx[3]] = np.float32((-s * ax + c * ay) * inv_reach)
+    o[idx[4]] = np.float32((c * lx + s * ly) * inv_far)
+    o[idx[5]] = np.float32((-s * lx + c * ly) * inv_far)
+    o[idx[6]] = np.float32((c * ux + s * uy) * inv_v)
+    o[idx[7]] = np.float32((-s * ux + c * uy) * inv_v)
+    o[idx[8]] = np.float32((c * fx + s * fy) * inv_far)
+    o[idx[9]] = np.float32((-s * fx + c * fy) * inv_far)
+    o[idx[10]] = np.float32(visible)
+    o[idx[11]] = np.float32(age / k[3])
+    o[idx[12]] = np.float32(stopped)
+    o[idx[13]] = np.float32(time_to_stop / k[4])
+    o[idx[14]] = np.float32(prev_rejected)
+    i0 = idx[15]
+    inv_lidar = np.float32(k[5])
+    for i in range(lidar.shape[0]):
+        o[i0 + i] = np.float32(lidar[i]) * inv_lidar
+    i0 = idx[16]
+    for i in range(prev_action.shape[0]):
+        o[i0 + i] = np.float32(prev_action[i])
+    i0 = idx[17]
+    for i in range(waypoints.shape[0]):
+        wx = waypoints[i, 0]
+        wy = waypoints[i, 1]
+        o[i0 + 2 * i] = np.float32((c * wx + s * wy) * inv_reach)
+        o[i0 + 2 * i + 1] = np.float32((-s * wx + c * wy) * inv_reach)
+    n = o.shape[0]
+    for i in range(n):
+        x = o[i]
+        lo = k[6 + i]
+        hi = k[6 + n + i]
+        if x < lo:
+            o[i] = lo
+        elif x > hi:
+            o[i] = hi
+
+
 class ObservationCodec:
     """Builds and reads the observation vector for one config.
 
@@ -164,14 +242,31 @@ class ObservationCodec:
         self._i_tts = L["time_to_stop"].start
         self._i_prev_rej = L["prev_rejected"].start
         self._inv_lidar = 1.0 / config.world_config.lidar_range
-        # every scalar slot ``encode`` writes one by one, in the order it lists their values
+        # for the kernel: every scalar slot ``encode`` writes, in the order it lists their
+        # values, then the starts of lidar, prev_action and waypoints (0 when absent: empty)
         self._scalar_idx = np.array(
             [i for pair in self._head for i in pair]
-            + [self._i_visible, self._i_age, self._i_stopped, self._i_tts, self._i_prev_rej],
+            + [self._i_visible, self._i_age, self._i_stopped, self._i_tts, self._i_prev_rej]
+            + [L["lidar"].start, L["prev_action"].start]
+            + [L["waypoints"].start if "waypoints" in L else 0],
             dtype=np.intp,
         )
-        self._sl_lidar = L["lidar"]
-        self._sl_prev_action = L["prev_action"]
+        self._consts = np.array(
+            [
+                1.0 / config.v_max,
+                1.0 / self.reach,
+                1.0 / self.far,
+                config.lost_time,
+                config.segment_duration,
+                self._inv_lidar,
+                *self.low.tolist(),
+                *self.high.tolist(),
+            ]
+        )
+        self._lidar_shape = (config.world_config.lidar_rays,)
+        self._pa_shape = (config.action_dim,)
+        self._n_wps = max(0, config.m - 2)
+        self._no_wps = np.zeros((0, 2))
 
     def _component_scales(self) -> dict[str, float]:
         c = self.config
@@ -195,11 +290,11 @@ class ObservationCodec:
         self,
         *,
         heading: float,
-        velocity: FloatArray,
-        anchor: FloatArray,
+        velocity: Vec2,
+        anchor: Vec2,
         waypoints: FloatArray,
-        leader_position: FloatArray,
-        leader_velocity: FloatArray,
+        leader_position: Vec2,
+        leader_velocity: Vec2,
         leader_visible: bool,
         leader_age: float,
         lidar: FloatArray,
@@ -209,7 +304,7 @@ class ObservationCodec:
         prev_rejected: bool,
         out: NDArray[np.float32] | None = None,
     ) -> NDArray[np.float32]:
-        """Observation from robot-relative world-frame quantities.
+        """Observation from robot-relative world-frame quantities (one compiled kernel call).
 
         Args:
             heading: robot heading [rad] (the frame's x axis).
@@ -225,44 +320,55 @@ class ObservationCodec:
             time_to_stop: time until the robot is at rest [s] (0 when at rest).
             prev_action: previous clipped action.
             prev_rejected: the previous waypoint was rejected.
+            out: optional ``(size,)`` float32 array to fill and return.
+
+        The 2-vectors are ``(2,)`` arrays or pairs of floats. A lidar, prev_action or waypoints
+        array of the wrong shape raises ``ValueError``.
         """
-        o = np.empty(self.size, dtype=np.float32) if out is None else out
-        L = self.layout
-        c, s = math.cos(heading), math.sin(heading)
-        inv_v, inv_reach, inv_far = 1.0 / self.config.v_max, 1.0 / self.reach, 1.0 / self.far
-        ax, ay = float(anchor[0]), float(anchor[1])
-        lx, ly = float(leader_position[0]), float(leader_position[1])
-        vx, vy = float(velocity[0]), float(velocity[1])
-        ux, uy = float(leader_velocity[0]), float(leader_velocity[1])
-        fx, fy = lx - ax, ly - ay
-        # the five 2-vectors rotated into the robot frame and scaled, then the scalar slots;
-        # one fancy assignment (float64 -> float32 rounding per value, as scalar assignment)
-        o[self._scalar_idx] = [
-            (c * vx + s * vy) * inv_v,
-            (-s * vx + c * vy) * inv_v,
-            (c * ax + s * ay) * inv_reach,
-            (-s * ax + c * ay) * inv_reach,
-            (c * lx + s * ly) * inv_far,
-            (-s * lx + c * ly) * inv_far,
-            (c * ux + s * uy) * inv_v,
-            (-s * ux + c * uy) * inv_v,
-            (c * fx + s * fy) * inv_far,
-            (-s * fx + c * fy) * inv_far,
+        if out is None:
+            o = np.empty(self.size, dtype=np.float32)
+        else:
+            o = out
+            if o.dtype != np.float32 or o.shape != (self.size,):
+                raise ValueError(f"out must be a float32 array of shape ({self.size},)")
+        lid = np.ascontiguousarray(lidar, dtype=np.float64)
+        pa = np.ascontiguousarray(prev_action, dtype=np.float64)
+        if lid.shape != self._lidar_shape or pa.shape != self._pa_shape:
+            what, arr, want = (
+                ("lidar", lid, self._lidar_shape)
+                if lid.shape != self._lidar_shape
+                else ("prev_action", pa, self._pa_shape)
+            )
+            raise ValueError(f"{what} must have shape {want}, got {arr.shape}")
+        if self._n_wps:
+            w = np.ascontiguousarray(waypoints, dtype=np.float64).reshape(-1, 2)
+            if w.shape[0] != self._n_wps:
+                raise ValueError(f"waypoints must have shape ({self._n_wps}, 2), got {w.shape}")
+        else:
+            w = self._no_wps
+        _encode_kernel(
+            o,
+            self._scalar_idx,
+            self._consts,
+            math.cos(heading),
+            math.sin(heading),
+            float(velocity[0]),
+            float(velocity[1]),
+            float(anchor[0]),
+            float(anchor[1]),
+            float(leader_position[0]),
+            float(leader_position[1]),
+            float(leader_velocity[0]),
+            float(leader_velocity[1]),
             1.0 if leader_visible else 0.0,
-            leader_age / self.config.lost_time,
+            float(leader_age),
             1.0 if stopped else 0.0,
-            time_to_stop / self.config.segment_duration,
+            float(time_to_stop),
             1.0 if prev_rejected else 0.0,
-        ]
-        if "waypoints" in L:
-            w = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
-            rf = np.stack((c * w[:, 0] + s * w[:, 1], -s * w[:, 0] + c * w[:, 1]), axis=1)
-            o[L["waypoints"]] = rf.ravel() * inv_reach
-        sl = self._sl_lidar
-        o[sl] = lidar
-        o[sl] *= self._inv_lidar
-        o[self._sl_prev_action] = prev_action
-        np.clip(o, self.low, self.high, out=o)
+            lid,
+            pa,
+            w,
+        )
         return o
 
     def decode(self, obs: ArrayLike) -> dict[str, FloatArray]:

@@ -13,7 +13,13 @@ from dataclasses import dataclass
 
 from trajext_gym.envs.config import LeaderFollowConfig
 
-__all__ = ["REWARD_TERMS", "StepOutcome", "reward_terms", "tracking_score"]
+__all__ = [
+    "REWARD_TERMS",
+    "StepOutcome",
+    "reward_terms",
+    "step_reward_terms",
+    "tracking_score",
+]
 
 REWARD_TERMS: tuple[str, ...] = (
     "alive",
@@ -62,16 +68,42 @@ def reward_terms(outcome: StepOutcome, config: LeaderFollowConfig) -> dict[str, 
     A terminal step (collision or leader lost) earns neither the alive bonus nor tracking.
     The smoothness term uses the acceleration jump normalised by ``v_max / dt`` and capped at 1.
     """
+    o = outcome
+    return step_reward_terms(
+        o.distance,
+        o.rejected,
+        o.at_rest,
+        o.leader_standing,
+        o.accel_jump,
+        o.collision,
+        o.leader_lost,
+        config,
+    )
+
+
+def step_reward_terms(
+    distance: float,
+    rejected: bool,
+    at_rest: bool,
+    leader_standing: bool,
+    accel_jump: float,
+    collision: bool,
+    leader_lost: bool,
+    config: LeaderFollowConfig,
+) -> dict[str, float]:
+    """:func:`reward_terms` from the :class:`StepOutcome` fields as arguments (the env's hot
+    path: no outcome object); the same terms, the same floats."""
     w = config.reward
-    terminal = outcome.collision or outcome.leader_lost
+    terminal = collision or leader_lost
     a_ref = config.v_max / config.dt
-    jump = min(outcome.accel_jump / a_ref, 1.0) if outcome.accel_jump > 0.0 else 0.0
+    jump = min(accel_jump / a_ref, 1.0) if accel_jump > 0.0 else 0.0
+    e = (distance - config.follow_distance) / config.track_sigma
     return {
         "alive": 0.0 if terminal else w.alive,
-        "tracking": 0.0 if terminal else w.tracking * tracking_score(outcome.distance, config),
-        "rejection": -w.rejection if outcome.rejected else 0.0,
-        "stop": -w.stop if (outcome.at_rest and not outcome.leader_standing) else 0.0,
+        "tracking": 0.0 if terminal else w.tracking * math.exp(-0.5 * e * e),
+        "rejection": -w.rejection if rejected else 0.0,
+        "stop": -w.stop if (at_rest and not leader_standing) else 0.0,
         "smoothness": -w.smoothness * jump,
-        "collision": -w.collision if outcome.collision else 0.0,
-        "leader_lost": -w.leader_lost if outcome.leader_lost else 0.0,
+        "collision": -w.collision if collision else 0.0,
+        "leader_lost": -w.leader_lost if leader_lost else 0.0,
     }
