@@ -105,9 +105,9 @@ def bench_level(level: int, seed: int, n: int) -> dict[str, float]:
         "obstacles": float(len(world.obstacles)),
         "lidar rnd": _us(lidar_rnd, max(1, n // m)) / m,
         "sweep rnd": _us(sweep_rnd, max(1, n // m)) / m,
-        "lidar np": _us(lidar_np, n),
+        "lidar": _us(lidar_np, n),
         "lidar pm": _us(lambda: world.lidar_pymunk(p, heading), max(1, n // 4)),
-        "sweep np": _us(lambda: world.sweep(seg, 0.0, 2.0), n),
+        "sweep": _us(lambda: world.sweep(seg, 0.0, 2.0), n),
         "sweep pm": _us(lambda: world.sweep_pymunk(seg, 0.0, 2.0), max(1, n // 4)),
         "batch16": _us(lambda: world.sweep_batch(coeffs, 0.0, 4.0), max(1, n // 4)),
         "los": _us(los_np, n),
@@ -115,12 +115,12 @@ def bench_level(level: int, seed: int, n: int) -> dict[str, float]:
         "leader": _us(lambda: world.step_leader(2.0), n),
         "reset": _us(lambda: world.reset(np.random.default_rng(seed)), max(1, n // 50)),
     }
-    out["step sum"] = out["leader"] + out["sweep np"] + out["lidar np"] + out["los"]
+    out["step sum"] = out["leader"] + out["sweep"] + out["lidar"] + out["los"]
     return out
 
 
 #: per-call budgets [us] of the queries every env step makes
-TARGETS = {"lidar np": 5.0, "sweep np": 4.0, "los": 2.0}
+TARGETS = {"lidar": 5.0, "sweep": 4.0, "los": 2.0}
 
 
 def main() -> None:
@@ -129,9 +129,9 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0, help="world seed")
     args = ap.parse_args()
     cols = [
-        "lidar np",
+        "lidar",
         "lidar pm",
-        "sweep np",
+        "sweep",
         "sweep pm",
         "batch16",
         "los",
