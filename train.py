@@ -57,6 +57,7 @@ EXTRA_KEYS = frozenset(
         "eval_episodes",
         "checkpoint_freq",
         "residual",
+        "rejection_penalty",
     }
 )
 NORMALIZE_KEYS = frozenset({"norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"})
@@ -190,17 +191,22 @@ def resolve_hyperparams(path: Path, env_id: str) -> dict[str, Any]:
     if residual is not None and residual is not False:
         if not isinstance(residual, dict) or set(residual) - {"base", "scale"}:
             raise ValueError(f"{path}: residual must be false or {{base: NAME, scale: S}}")
+    penalty = resolved.get("rejection_penalty", 0.0)
+    if isinstance(penalty, bool) or not isinstance(penalty, int | float) or not penalty >= 0:
+        raise ValueError(f"{path}: rejection_penalty must be a number >= 0, got {penalty!r}")
     return resolved
 
 
 def _wrapper(hp: dict[str, Any]) -> dict[str, Any]:
-    """make_vec_env keyword arguments applying the residual wrapper, if configured."""
+    """make_vec_env keyword arguments applying the residual wrapper and the training-only
+    rejection penalty (``agents.learned.TrainingWrapper``), if configured."""
     residual = hp.get("residual")
-    if not residual:
+    penalty = float(hp.get("rejection_penalty") or 0.0)
+    if not residual and penalty == 0:
         return {}
-    from agents.learned import ResidualActionWrapper
+    from agents.learned import TrainingWrapper
 
-    return {"wrapper_class": ResidualActionWrapper, "wrapper_kwargs": dict(residual)}
+    return {"wrapper_class": TrainingWrapper(residual or None, penalty)}
 
 
 def _activation(name: str) -> Any:

@@ -21,8 +21,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 from agents.base import BaseDesignator, register
 
 __all__ = [
+    "RejectionPenaltyWrapper",
     "ResidualActionWrapper",
     "SB3Designator",
+    "TrainingWrapper",
     "check_spaces",
     "find_run_config",
     "find_vecnormalize",
@@ -114,6 +116,54 @@ class ResidualActionWrapper(gym.ActionWrapper):
         if self._obs is None:
             raise gym.error.ResetNeeded("call reset() before step()")
         return combine_residual(self.base(self._obs), action, self.scale, self._box)
+
+
+class RejectionPenaltyWrapper(gym.Wrapper):
+    """Training-only reward shaping: subtract ``penalty`` on every step whose waypoint was rejected.
+
+    Reads ``info["restriction_failed"]`` (TrajExt environments). Unlike the environment's own
+    ``reward.rejection`` weight it is not bounded by ``reward.alive`` (the environment validates
+    ``alive >= rejection + stop + smoothness``), so a rejection can be made dearer without also
+    inflating the per-step bonus. Evaluation (``evaluate.py``) never applies it.
+
+    Args:
+        env: a TrajExt environment.
+        penalty: extra reward subtracted per rejected waypoint (>= 0).
+    """
+
+    def __init__(self, env: gym.Env, penalty: float) -> None:
+        super().__init__(env)
+        if not penalty >= 0:
+            raise ValueError(f"rejection penalty must be >= 0, got {penalty}")
+        self.penalty = float(penalty)
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if info.get("restriction_failed", False):
+            reward = float(reward) - self.penalty
+        return obs, reward, terminated, truncated, info
+
+
+class TrainingWrapper:
+    """``make_vec_env`` ``wrapper_class`` of ``train.py``: residual and/or rejection penalty.
+
+    ``TrainingWrapper(residual={...} | None, rejection_penalty=x)(env)`` applies
+    :class:`ResidualActionWrapper` (innermost, so the shaping sees the executed action's outcome)
+    then :class:`RejectionPenaltyWrapper` when ``rejection_penalty > 0``.
+    """
+
+    def __init__(
+        self, residual: dict[str, Any] | None = None, rejection_penalty: float = 0.0
+    ) -> None:
+        self.residual = dict(residual) if residual else None
+        self.rejection_penalty = float(rejection_penalty)
+
+    def __call__(self, env: gym.Env) -> gym.Env:
+        if self.residual is not None:
+            env = ResidualActionWrapper(env, **self.residual)
+        if self.rejection_penalty > 0:
+            env = RejectionPenaltyWrapper(env, self.rejection_penalty)
+        return env
 
 
 def combine_residual(

@@ -237,6 +237,12 @@ def test_hyperparams_merge_env_block_and_reject_unknown_keys(tmp_path: Path) -> 
     path.write_text("n_steps: 64\n")
     with pytest.raises(ValueError, match="'default' block"):
         resolve_hyperparams(path, ENV_ID)
+    path.write_text("default:\n  rejection_penalty: 1.5\n")
+    assert resolve_hyperparams(path, ENV_ID)["rejection_penalty"] == 1.5
+    for bad in ("-1.0", "yes", "'a'"):
+        path.write_text(f"default:\n  rejection_penalty: {bad}\n")
+        with pytest.raises(ValueError, match="rejection_penalty must be a number >= 0"):
+            resolve_hyperparams(path, ENV_ID)
     for name in ("ppo", "ppo_plain", "demo"):  # the shipped presets resolve for every id
         for env_id in (ENV_ID, "TrajExt/LeaderFollowOpen-v0", "TrajExt/LeaderFollowCluttered-v0"):
             assert resolve_hyperparams(preset_path(name), env_id)["n_timesteps"] > 0

@@ -13,9 +13,13 @@
 #   residual         false, or {base: pursuit, scale: S}: the executed action is
 #                    clip(pursuit(obs) + S * policy(obs)) — residual policy learning on the
 #                    observation-only pursuit heuristic (the policy still sees the observation only)
+#   rejection_penalty  training-only extra penalty per rejected waypoint (default 0), applied by
+#                    a wrapper (agents.learned.RejectionPenaltyWrapper) outside the env's reward
+#                    weights; evaluate.py never applies it
 # policy_kwargs.activation_fn is a name: tanh, relu, elu, leaky_relu.
 #
-# Default: residual PPO on pursuit, 550k steps (~14 min on the shared 2-core machine); the
+# Default: residual PPO on pursuit, 550k steps (~14 min on the shared 2-core machine with the
+# pre-numba env; ~5 min now: 1,930 steps/s measured for 50k steps, 1,890 for 1.5M); the
 # EvalCallback's best/best_model.zip is the benchmarked policy. Plain PPO (ppo_plain.yml) stays far
 # below pursuit within this budget: it keeps running into the leader (docs/results/README.md).
 default:

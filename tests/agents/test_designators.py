@@ -363,3 +363,42 @@ def test_ppo_designator_applies_the_residual_of_its_run(tiny_model: Path, tmp_pa
     obs, _ = env.reset(seed=8)
     expected = np.clip(pursuit(obs) + 0.25 * plain(obs), -1, 1)
     np.testing.assert_allclose(residual(obs), expected, atol=1e-6)
+
+
+def test_rejection_penalty_wrapper_charges_exactly_the_rejected_steps() -> None:
+    from agents.learned import RejectionPenaltyWrapper, TrainingWrapper
+
+    plain = gym.make("TrajExt/LeaderFollow-v0")
+    shaped = TrainingWrapper(None, rejection_penalty=2.5)(gym.make("TrajExt/LeaderFollow-v0"))
+    assert isinstance(shaped, RejectionPenaltyWrapper)
+    plain.reset(seed=4)
+    shaped.reset(seed=4)
+    # alternate a far infeasible waypoint (rejected while moving) with a pursuit-like step
+    actions = [np.array([0.5, 0.0], np.float32), np.array([1.0, 1.0], np.float32)] * 8
+    n_rejected = 0
+    for action in actions:
+        _, r_p, term, trunc, info = plain.step(action)
+        _, r_s, _, _, info_s = shaped.step(action)
+        assert info["restriction_failed"] == info_s["restriction_failed"]
+        expected = r_p - 2.5 if info["restriction_failed"] else r_p
+        assert r_s == pytest.approx(expected, abs=1e-12)
+        n_rejected += bool(info["restriction_failed"])
+        if term or trunc:
+            break
+    assert n_rejected > 0
+
+
+def test_training_wrapper_puts_the_residual_inside_the_penalty() -> None:
+    from agents.learned import RejectionPenaltyWrapper, ResidualActionWrapper, TrainingWrapper
+
+    env = TrainingWrapper({"base": "pursuit", "scale": 0.25}, 1.0)(
+        gym.make("TrajExt/LeaderFollow-v0")
+    )
+    assert isinstance(env, RejectionPenaltyWrapper)
+    assert isinstance(env.env, ResidualActionWrapper) and env.env.scale == 0.25
+    only_residual = TrainingWrapper({"base": "pursuit", "scale": 0.5})(
+        gym.make("TrajExt/LeaderFollow-v0")
+    )
+    assert isinstance(only_residual, ResidualActionWrapper)
+    with pytest.raises(ValueError, match="rejection penalty"):
+        RejectionPenaltyWrapper(gym.make("TrajExt/LeaderFollow-v0"), -1.0)
