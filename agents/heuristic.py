@@ -31,6 +31,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from agents._kernels import avoid_scan
 from agents.base import BaseDesignator, register, validate_action
 
 __all__ = [
@@ -175,6 +176,11 @@ class PursuitDesignator(BaseDesignator):
         n = self.scene.lidar_rays
         ang = 2.0 * np.pi * np.arange(n) / n
         self._ray_dirs = np.stack((np.cos(ang), np.sin(ang)), axis=1)
+        self._hit_range = self.scene.lidar_range * (1.0 - 1e-6)
+        k = self.params.n_dirs
+        # avoid's candidate turns, in preference order: 0, +1, -1, +2, -2, ... (× 90°/n_dirs)
+        offsets = np.concatenate(([0.0], np.repeat(np.arange(1, k + 1), 2) * np.tile([1, -1], k)))
+        self._offsets = offsets * (np.pi / 2) / k
         self._stop = False if c.stop_action else None
 
     # ---- geometry, all in the robot frame [m] ----
@@ -185,7 +191,7 @@ class PursuitDesignator(BaseDesignator):
     def obstacle_points(self, d: dict[str, FloatArray]) -> FloatArray:
         """Lidar returns shorter than the max range as robot-frame points ``(P, 2)``."""
         r = d["lidar"]
-        hit = r < self.scene.lidar_range * (1.0 - 1e-6)
+        hit = r < self._hit_range
         return r[hit, None] * self._ray_dirs[hit]
 
     def predicted_leader(self, d: dict[str, FloatArray]) -> FloatArray:
@@ -262,28 +268,36 @@ class PursuitDesignator(BaseDesignator):
         return anchor + length * np.array((np.cos(a), np.sin(a)))
 
     def avoid(self, d: dict[str, FloatArray], target: FloatArray) -> FloatArray:
-        """Rotate (then shorten) the step about the anchor until its swept disc is clear."""
-        points = self.obstacle_points(d)
+        """Rotate (then shorten) the step about the anchor until its swept disc is clear.
+
+        Directions are tried alternately left and right of the step (``n_dirs`` each side, up
+        to ±90°), at step scales 1.0, 0.6 and 0.3; the first whose segment from the anchor keeps
+        ``min(clearance, anchor's own clearance - 1 mm)`` from every lidar return is taken, else
+        the anchor. The scan runs in one compiled call (:func:`agents._kernels.avoid_scan`),
+        identical bit for bit to the numpy formulation (:func:`_segment_clearance`) it replaced.
+        """
         anchor = d["anchor"]
         step = target - anchor
         length = float(np.linalg.norm(step))
-        if points.shape[0] == 0 or length < 1e-9:
+        if length < 1e-9:
             return target
         # never demand more clearance than the anchor already has (near a wall every step
         # would otherwise be "blocked"; the environment's sweep still guards real contact)
-        here = float(np.min(np.linalg.norm(points - anchor, axis=1)))
-        need = min(self.clearance, here - 1e-3)
-        base = np.arctan2(step[1], step[0])
-        n = self.params.n_dirs
-        offsets = np.concatenate(([0.0], np.repeat(np.arange(1, n + 1), 2) * np.tile([1, -1], n)))
-        offsets = offsets * (np.pi / 2) / n
-        for scale in (1.0, 0.6, 0.3):
-            ang = base + offsets
-            ends = anchor + scale * length * np.stack((np.cos(ang), np.sin(ang)), axis=1)
-            clear = _segment_clearance(anchor, ends, points) >= need
-            if np.any(clear):
-                return ends[int(np.argmax(clear))]
-        return anchor.copy()
+        ang = np.arctan2(step[1], step[0]) + self._offsets
+        status, x, y = avoid_scan(
+            d["lidar"],
+            self._ray_dirs,
+            self._hit_range,
+            float(anchor[0]),
+            float(anchor[1]),
+            length,
+            np.cos(ang),
+            np.sin(ang),
+            self.clearance,
+        )
+        if status == 0:  # no lidar return
+            return target
+        return np.array((x, y))
 
     def designate(self, d: dict[str, FloatArray]) -> FloatArray:
         """The robot-frame waypoint pursuit designates for decoded observation ``d``."""

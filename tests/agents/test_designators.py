@@ -8,6 +8,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import agents
 import trajext_gym  # noqa: F401  (registers the ids)
@@ -402,3 +404,99 @@ def test_training_wrapper_puts_the_residual_inside_the_penalty() -> None:
     assert isinstance(only_residual, ResidualActionWrapper)
     with pytest.raises(ValueError, match="rejection penalty"):
         RejectionPenaltyWrapper(gym.make("TrajExt/LeaderFollow-v0"), -1.0)
+
+
+# -- pursuit's compiled avoidance scan vs a straightforward numpy reference -----------------------
+
+
+def _reference_avoid(pursuit: Any, d: dict[str, np.ndarray], target: np.ndarray) -> np.ndarray:
+    """``PursuitDesignator.avoid`` as plain numpy, one candidate at a time (the pre-kernel
+    formulation: lidar points, the anchor's clearance, then each candidate segment's minimum
+    distance to the points by projection clamped to the segment)."""
+    p = pursuit.params
+    scene = pursuit.scene
+    n_rays = scene.lidar_rays
+    ray_ang = 2.0 * np.pi * np.arange(n_rays) / n_rays
+    dirs = np.stack((np.cos(ray_ang), np.sin(ray_ang)), axis=1)
+    r = d["lidar"]
+    hit = r < scene.lidar_range * (1.0 - 1e-6)
+    points = r[hit, None] * dirs[hit]
+    anchor = d["anchor"]
+    step = target - anchor
+    length = float(np.linalg.norm(step))
+    if points.shape[0] == 0 or length < 1e-9:
+        return target
+    here = float(np.min(np.linalg.norm(points - anchor, axis=1)))
+    need = min(scene.robot_radius + p.margin, here - 1e-3)
+    n = p.n_dirs
+    turns = [0.0]
+    for i in range(1, n + 1):
+        turns += [float(i), float(-i)]
+    ang = np.arctan2(step[1], step[0]) + np.array(turns) * (np.pi / 2) / n
+    cos, sin = np.cos(ang), np.sin(ang)
+    for scale in (1.0, 0.6, 0.3):
+        for k in range(ang.shape[0]):
+            end = anchor + scale * length * np.array((cos[k], sin[k]))
+            seg = end - anchor
+            rel = points - anchor
+            u = (rel[:, 0] * seg[0] + rel[:, 1] * seg[1]) / max(seg[0] ** 2 + seg[1] ** 2, 1e-12)
+            gap = points - (anchor + np.clip(u, 0.0, 1.0)[:, None] * seg)
+            if np.min(np.sqrt(gap[:, 0] ** 2 + gap[:, 1] ** 2)) >= need:
+                return end
+    return anchor.copy()
+
+
+def _check_avoid_against_reference(
+    pursuit: Any, d: dict[str, np.ndarray], target: np.ndarray
+) -> str:
+    got = pursuit.avoid(d, target)
+    want = _reference_avoid(pursuit, d, target)
+    assert got.dtype == np.float64 and got.shape == (2,)
+    assert got.tobytes() == want.tobytes(), (got, want)
+    if got is target or np.array_equal(got, target):
+        return "kept"
+    return "held" if np.array_equal(got, d["anchor"]) else "turned"
+
+
+@given(
+    anchor=st.tuples(*[st.floats(-0.3, 0.3)] * 2),
+    step=st.tuples(*[st.floats(-0.8, 0.8)] * 2),
+    ranges=st.lists(st.floats(0.05, 6.0), min_size=32, max_size=32),
+)
+@settings(max_examples=300, deadline=None)
+def test_pursuit_avoid_equals_the_numpy_reference_bit_for_bit(
+    anchor: tuple[float, float], step: tuple[float, float], ranges: list[float]
+) -> None:
+    env = gym.make("TrajExt/LeaderFollow-v0")
+    pursuit = agents.make_designator("pursuit", env)
+    d = pursuit.decode(env.observation_space.sample())
+    d["anchor"] = np.asarray(anchor, dtype=float)
+    d["lidar"] = np.minimum(np.asarray(ranges, dtype=float), pursuit.scene.lidar_range)
+    _check_avoid_against_reference(pursuit, d, d["anchor"] + np.asarray(step))
+
+
+def test_pursuit_avoid_equals_the_reference_on_random_and_recorded_scenes() -> None:
+    """Random cluttered scenes (every outcome: kept, turned or shortened, held) and the decoded
+    observations of a Cluttered rollout give the reference's waypoint bit for bit."""
+    env = gym.make("TrajExt/LeaderFollowCluttered-v0")
+    pursuit = agents.make_designator("pursuit", env)
+    rng = np.random.default_rng(7)
+    d = pursuit.decode(env.reset(seed=0)[0])
+    outcomes: dict[str, int] = {"kept": 0, "turned": 0, "held": 0}
+    for _ in range(3000):
+        d["anchor"] = rng.uniform(-0.3, 0.3, 2)
+        lidar = np.full(32, pursuit.scene.lidar_range)
+        n_hit = int(rng.integers(0, 33))
+        lidar[rng.choice(32, n_hit, replace=False)] = rng.uniform(0.1, 1.5, n_hit)
+        d["lidar"] = lidar
+        target = d["anchor"] + rng.uniform(-0.8, 0.8, 2)
+        outcomes[_check_avoid_against_reference(pursuit, d, target)] += 1
+    assert min(outcomes.values()) > 50, outcomes
+    obs, _ = env.reset(seed=2)
+    for _ in range(300):
+        d = pursuit.decode(obs)
+        shaped = pursuit.shape_step(d, pursuit.pursuit_target(d))
+        _check_avoid_against_reference(pursuit, d, shaped)
+        obs, _, terminated, truncated, _ = env.step(pursuit(obs))
+        if terminated or truncated:
+            obs, _ = env.reset()
