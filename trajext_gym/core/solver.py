@@ -94,27 +94,37 @@ def _qp_solution_map(a: FloatArray, q: FloatArray) -> FloatArray:
 
 # -- compiled affine maps (one kernel call per query) --------------------------------------------
 @njit
-def _affine_next(
-    big_g: FloatArray, g: FloatArray, prev: FloatArray, wx: float, wy: float, out: FloatArray
-) -> bool:
-    """``out[:] = G[:, :k] @ prev + outer(g, (wx, wy))`` for ``prev (k, 2)``, ``k <= n + 1``;
-    returns whether every result is finite.
-
-    Row ``i`` is ``(sum_j G[i, j] prev[j]) + g[i] w``, the sum in increasing ``j``: the batched
-    :func:`_affine_next_batch` does the very same float operations (bit-identical results).
-    """
-    n1 = big_g.shape[0]
+def _carry(big_g: FloatArray, prev: FloatArray, base: FloatArray) -> None:
+    """``base[:] = G[:, :k] @ prev`` for ``prev (k, 2)``, ``k <= n + 1``: row ``i`` is
+    ``sum_j G[i, j] prev[j]``, summed in increasing ``j`` (shared by the single and batched
+    maps, so both give the same floats)."""
     k = prev.shape[0]
-    ok = True
-    for i in range(n1):
+    for i in range(big_g.shape[0]):
         sx = 0.0
         sy = 0.0
         for j in range(k):
             gij = big_g[i, j]
             sx += gij * prev[j, 0]
             sy += gij * prev[j, 1]
-        x = sx + g[i] * wx
-        y = sy + g[i] * wy
+        base[i, 0] = sx
+        base[i, 1] = sy
+
+
+@njit
+def _affine_next(
+    big_g: FloatArray, g: FloatArray, prev: FloatArray, wx: float, wy: float, out: FloatArray
+) -> bool:
+    """``out[:] = G[:, :k] @ prev + outer(g, (wx, wy))`` for ``prev (k, 2)``, ``k <= n + 1``;
+    returns whether every result is finite.
+
+    Row ``i`` is :func:`_carry`'s row plus ``g[i] w``: the batched :func:`_affine_next_batch`
+    does the very same float operations (bit-identical results).
+    """
+    _carry(big_g, prev, out)
+    ok = True
+    for i in range(big_g.shape[0]):
+        x = out[i, 0] + g[i] * wx
+        y = out[i, 1] + g[i] * wy
         out[i, 0] = x
         out[i, 1] = y
         if not (np.isfinite(x) and np.isfinite(y)):
@@ -128,17 +138,8 @@ def _affine_next_batch(
 ) -> bool:
     """:func:`_affine_next` for ``K`` waypoints ``w (K, 2)`` into ``out (K, n+1, 2)``."""
     n1 = big_g.shape[0]
-    k = prev.shape[0]
     base = np.empty((n1, 2))
-    for i in range(n1):
-        sx = 0.0
-        sy = 0.0
-        for j in range(k):
-            gij = big_g[i, j]
-            sx += gij * prev[j, 0]
-            sy += gij * prev[j, 1]
-        base[i, 0] = sx
-        base[i, 1] = sy
+    _carry(big_g, prev, base)
     ok = True
     for c in range(w.shape[0]):
         wx = w[c, 0]
