@@ -23,7 +23,7 @@ DEMO_OUT ?= runs/demo
 
 demo: setup
 	$(BIN)/python train.py --env $(DEMO_ENV) --hyperparams demo --seed 0 --out $(DEMO_OUT) --overwrite
-	$(BIN)/python evaluate.py --env $(DEMO_ENV) --episodes 10 --seed 0 --model $(DEMO_OUT)/model.zip \
+	$(BIN)/python evaluate.py --env $(DEMO_ENV) --episodes 10 --seed 0 --model $(DEMO_OUT) \
 		--json $(DEMO_OUT)/eval.json --plots $(DEMO_OUT)/plots
 	$(BIN)/python examples/paper_cases.py --out $(DEMO_OUT)/paper_cases
 	$(BIN)/python examples/render_episode.py --env $(DEMO_ENV) --seed 0 --steps 60 --out $(DEMO_OUT)/episode.gif

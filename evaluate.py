@@ -2,11 +2,12 @@
 
 Example::
 
-    python evaluate.py --env TrajExt/LeaderFollow-v0 TrajExt/LeaderFollowOpen-v0 --episodes 50 \\
-        --model runs/ppo/model.zip --json docs/results/benchmark.json --plots docs/results
+    python evaluate.py --env TrajExt/LeaderFollow-v0 TrajExt/LeaderFollowOpen-v0 --episodes 200 \\
+        --model runs/ppo_s0 runs/ppo_s1 runs/ppo_s2 --json docs/results/benchmark.json
 
-Every designator (default ``random pursuit feasible_search``, plus ``ppo`` when ``--model`` is
-given) plays the same ``--episodes`` episodes of each ``--env``: episode ``i`` is reset with seed
+Every designator (default ``random pursuit feasible_search``, or ``--designators``; plus one
+learned designator per distinct ``designator`` name among the ``--model`` bundles, the bundles
+sharing a name being its training seeds) plays the same ``--episodes`` episodes of each ``--env``: episode ``i`` is reset with seed
 ``10**6 + seed·10**4 + i`` (``agents.cli.eval_seed``: disjoint from the training seeds
 ``seed + rank`` and the training EvalCallback's ``5·10^5 + seed·10^3``), and stochastic designators
 are reseeded with the same number, so a run is repeatable.
@@ -22,9 +23,20 @@ the mean for each: Student-t, Wilson score for the three rates):
 * ``distance_error`` — mean over steps of ``|info["distance_to_leader"] - follow_distance|`` [m];
 * ``decision_ms`` — mean wall-clock time of one designator call [ms] (not repeatable).
 
-``--json FILE``: one env → one object ``{"env_id", "episodes", "seed", "env_kwargs", "model",
-"designators": {NAME: {metrics...}}}``; several envs → a JSON list of such objects, in ``--env``
-order. ``--plots DIR``: ``<slug>_metrics.png`` (bars with 95% CIs), ``<slug>_episodes.png`` (episode
+A learned designator with several models reports each model (``"seeds"``: its bundle, its
+metrics) and the pool of all their episodes (the metrics at the top). With ``pursuit`` among the
+designators (``--baseline``), every other designator is compared with it *paired* on the same
+episodes (``"comparisons"``: the mean return difference with a bootstrap 95% CI, the fraction of
+episodes it is better, the verdict "better"/"worse"/"on par"; across training seeds also the IQM
+and the probability of improvement, from rliable: ``agents.stats``).
+
+Models are model bundles (``agents.bundle``): ``--model`` takes a bundle directory or its
+``model.zip``; an incomplete or inconsistent bundle, or an env it was not trained for, is refused
+before any episode runs. Output paths are checked before any episode runs too.
+
+``--json FILE``: one env → one object ``{"env_id", "episodes", "seed", "env_kwargs", "models",
+"designators": {NAME: {metrics...}}, "comparisons": {...}}``; several envs → a JSON list of such
+objects, in ``--env`` order. ``--plots DIR``: ``<slug>_metrics.png`` (bars with 95% CIs), ``<slug>_episodes.png`` (episode
 0 of every designator over the map) and ``<slug>_profiles.png`` (speed and curvature against the
 limits), ``<slug>`` being the env id without ``TrajExt/`` and ``-v0``.
 """
@@ -82,12 +94,16 @@ class EvalArgs:
     )
     episodes: int = field(default=50, metadata={"help": "episodes per designator and env"})
     seed: int = field(default=0, metadata={"help": "run seed (episode i: 10**6 + seed*10**4 + i)"})
-    model: str | None = field(
-        default=None, metadata={"help": "train.py model .zip: adds the 'ppo' designator"}
+    model: list[str] | None = field(
+        default=None,
+        metadata={"help": "model bundles (train.py OUT dirs or their model.zip); one per seed"},
     )
     designators: list[str] | None = field(
         default=None,
-        metadata={"help": "designator names (default: random pursuit feasible_search [+ ppo])"},
+        metadata={"help": "registered designators (default: random pursuit feasible_search)"},
+    )
+    baseline: str = field(
+        default="pursuit", metadata={"help": "designator every other one is compared with"}
     )
     env_kwargs: str | None = field(
         default=None, metadata={"help": "JSON object of gymnasium.make kwargs for every env"}
@@ -103,12 +119,13 @@ class EvalArgs:
             raise ValueError(f"--episodes must be <= 10**4, got {self.episodes}")
         if self.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {self.seed}")
-        if self.model is not None and not Path(self.model).is_file():
-            raise ValueError(f"--model file not found: {self.model}")
+        for path in self.model or []:
+            if not Path(path).exists():
+                raise ValueError(f"--model not found: {path}")
+        if self.model is not None and len(set(self.model)) != len(self.model):
+            raise ValueError(f"--model has duplicates: {self.model}")
         if self.designators is None:
-            self.designators = [*DEFAULT_DESIGNATORS, *(["ppo"] if self.model else [])]
-        if "ppo" in self.designators and self.model is None:
-            raise ValueError("designator 'ppo' needs --model")
+            self.designators = list(DEFAULT_DESIGNATORS)
         if len(set(self.designators)) != len(self.designators):
             raise ValueError(f"--designators has duplicates: {self.designators}")
 
@@ -286,41 +303,141 @@ def run_episode(
     }
 
 
+def load_models(paths: Sequence[str] | None) -> dict[str, list[Any]]:
+    """Verified bundles (``agents.bundle.read_bundle``) grouped by designator name, in order."""
+    from agents.bundle import read_bundle
+
+    groups: dict[str, list[Any]] = {}
+    for path in paths or []:
+        bundle = read_bundle(path)
+        groups.setdefault(bundle.name, []).append(bundle)
+    return groups
+
+
+def check_outputs(args: EvalArgs) -> None:
+    """Refuse unusable ``--json`` / ``--plots`` paths before any episode runs."""
+    if args.json is not None:
+        path = Path(args.json)
+        if path.is_dir():
+            raise ValueError(f"--json {path} is a directory; name a file")
+        _check_creatable(path.parent, "--json")
+    if args.plots is not None:
+        path = Path(args.plots)
+        if path.exists() and not path.is_dir():
+            raise ValueError(f"--plots {path} is a file; name a directory")
+        _check_creatable(path, "--plots")
+
+
+def _check_creatable(folder: Path, flag: str) -> None:
+    """``folder`` exists as a writable directory or can be made (no file on its path)."""
+    for parent in (folder, *folder.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise ValueError(f"{flag}: {parent} is a file, so {folder} cannot be a directory")
+            import os
+
+            if not os.access(parent, os.W_OK):
+                raise ValueError(f"{flag}: {parent} is not writable")
+            return
+
+
+def _play(
+    env: Any, designator: Any, args: EvalArgs, progress: Any, task: Any, trace_to: Any = None
+) -> dict[str, list[float]]:
+    """Per-episode quantities of ``designator`` over the run's episodes (``eval_seed``)."""
+    per: dict[str, list[float]] = {k: [] for k in PER_EPISODE}
+    for i in range(args.episodes):
+        trace = EpisodeTrace() if (i == 0 and trace_to is not None) else None
+        row = run_episode(env, designator, eval_seed(args.seed, i), trace)
+        for k, v in row.items():
+            per[k].append(v)
+        if trace is not None:
+            trace_to(trace)
+        if progress is not None:
+            progress.advance(task)
+    return per
+
+
 def evaluate_env(
-    env_id: str, args: EvalArgs, progress: Any = None, task: Any = None
+    env_id: str,
+    args: EvalArgs,
+    models: dict[str, list[Any]] | None = None,
+    progress: Any = None,
+    task: Any = None,
 ) -> tuple[dict[str, Any], dict[str, EpisodeTrace], Any]:
-    """Evaluate every designator of ``args`` on ``env_id``; returns (result, traces, env)."""
+    """Evaluate every designator of ``args`` and every model group on ``env_id``.
+
+    Returns (result, traces, env); ``result["comparisons"]`` compares each designator with
+    ``args.baseline`` (paired on the same episodes) when the baseline was evaluated.
+    """
     import gymnasium as gym
 
     from agents import make_designator
+    from agents.learned import load_policy
 
     env_kwargs = args.parsed_env_kwargs()
     env = gym.make(env_id, **env_kwargs)
+    models = models or {}
     result: dict[str, Any] = {
         "env_id": env_id,
         "episodes": args.episodes,
         "seed": args.seed,
         "env_kwargs": env_kwargs,
-        "model": args.model,
+        "models": {name: [str(b.directory) for b in group] for name, group in models.items()},
         "designators": {},
     }
     traces: dict[str, EpisodeTrace] = {}
     assert args.designators is not None
     for name in args.designators:
-        extra: dict[str, Any] = {"model_path": args.model} if name == "ppo" else {}
-        designator = make_designator(name, env, seed=eval_seed(args.seed, 0), **extra)
-        per: dict[str, list[float]] = {k: [] for k in PER_EPISODE}
-        for i in range(args.episodes):
-            trace = EpisodeTrace() if (i == 0 and args.plots) else None
-            row = run_episode(env, designator, eval_seed(args.seed, i), trace)
-            for k, v in row.items():
-                per[k].append(v)
-            if trace is not None:
-                traces[name] = trace
-            if progress is not None:
-                progress.advance(task)
-        result["designators"][name] = aggregate(per)
+        designator = make_designator(name, env, seed=eval_seed(args.seed, 0))
+        keep = functools.partial(traces.__setitem__, name) if args.plots else None
+        result["designators"][name] = aggregate(_play(env, designator, args, progress, task, keep))
+    for name, group in models.items():
+        seeds: list[dict[str, Any]] = []
+        pooled: dict[str, list[float]] = {k: [] for k in PER_EPISODE}
+        for k, bundle in enumerate(group):
+            policy = load_policy(bundle.directory, env, seed=eval_seed(args.seed, 0))
+            keep = functools.partial(traces.__setitem__, name) if (args.plots and k == 0) else None
+            per = _play(env, policy, args, progress, task, keep)
+            for key, values in per.items():
+                pooled[key].extend(values)
+            seeds.append({"model": str(bundle.directory), **aggregate(per)})
+        metrics = aggregate(pooled)  # its "returns": every seed's episodes, seed after seed
+        metrics["seeds"] = seeds
+        result["designators"][name] = metrics
+    result["comparisons"] = compare(result["designators"], args.baseline)
     return result, traces, env
+
+
+def _returns_matrix(metrics: dict[str, Any]) -> np.ndarray:
+    """A designator's returns as (seeds, episodes): one row for a single run."""
+    rows = [s["returns"] for s in metrics["seeds"]] if "seeds" in metrics else [metrics["returns"]]
+    return np.asarray(rows, dtype=np.float64)
+
+
+def compare(designators: dict[str, Any], baseline: str) -> dict[str, Any]:
+    """Each designator against ``baseline`` on the same episodes (``agents.stats``)."""
+    from agents import stats
+
+    if baseline not in designators:
+        return {}
+    base = _returns_matrix(designators[baseline])[0]
+    out: dict[str, Any] = {}
+    for name, metrics in designators.items():
+        if name == baseline:
+            continue
+        x = _returns_matrix(metrics)
+        entry = {
+            "baseline": baseline,
+            "paired_difference": stats.paired_difference(x, base).to_dict(),
+            "probability_of_improvement": stats.probability_of_improvement(
+                x, base[None, :]
+            ).to_dict(),
+        }
+        if x.shape[0] > 1:
+            entry["over_seeds"] = stats.aggregate_over_seeds(x)
+        out[name] = entry
+    return out
 
 
 def print_table(result: dict[str, Any]) -> None:
@@ -329,7 +446,8 @@ def print_table(result: dict[str, Any]) -> None:
     from rich.table import Table
 
     table = Table(
-        title=f"{result['env_id']} — {result['episodes']} episodes, seed {result['seed']}"
+        title=f"{result['env_id']} — {result['episodes']} episodes, seed {result['seed']} "
+        "(learned designators: all training seeds pooled)"
     )
     for col in (
         "designator",
@@ -341,10 +459,22 @@ def print_table(result: dict[str, Any]) -> None:
         "stops/ep",
         "dist. err [m]",
         "ms/decision",
+        "Δ return vs baseline (95% CI)",
+        "P(better)",
     ):
         table.add_column(col, justify="right" if col != "designator" else "left")
+    comparisons = result.get("comparisons", {})
     for name, m in result["designators"].items():
         lo, hi = m["ci95_return"]
+        diff = comparisons.get(name, {}).get("paired_difference")
+        delta = (
+            f"{diff['mean']:+.1f} [{diff['ci'][0]:+.1f}, {diff['ci'][1]:+.1f}] {diff['verdict']}"
+            if diff
+            else "baseline"
+            if comparisons
+            else ""
+        )
+        poi = comparisons.get(name, {}).get("probability_of_improvement")
         table.add_row(
             name,
             f"{m['mean_return']:.1f} [{lo:.1f}, {hi:.1f}]",
@@ -355,8 +485,25 @@ def print_table(result: dict[str, Any]) -> None:
             f"{m['stops_per_episode']:.2f}",
             f"{m['mean_distance_error']:.2f}",
             f"{m['mean_decision_ms']:.2f}",
+            delta,
+            f"{poi['probability']:.2f}" if poi else "",
         )
-    console = Console() if sys.stdout.isatty() else Console(width=140)
+        for k, seed in enumerate(m.get("seeds", [])):
+            slo, shi = seed["ci95_return"]
+            table.add_row(
+                f"  {name} model {k}",
+                f"{seed['mean_return']:.1f} [{slo:.1f}, {shi:.1f}]",
+                f"{seed['success_rate']:.2f}",
+                f"{seed['collision_rate']:.2f}",
+                f"{seed['lost_rate']:.2f}",
+                f"{seed['restriction_failures_per_episode']:.2f}",
+                f"{seed['stops_per_episode']:.2f}",
+                f"{seed['mean_distance_error']:.2f}",
+                f"{seed['mean_decision_ms']:.2f}",
+                "",
+                "",
+            )
+    console = Console() if sys.stdout.isatty() else Console(width=200)
     console.print(table)
 
 
@@ -374,12 +521,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     for env_id in args.env:
         check_env_id(env_id)
     args.parsed_env_kwargs()
+    check_outputs(args)
+    models = load_models(args.model)
+    clash = sorted(set(models) & set(args.designators))
+    if clash:
+        raise ValueError(f"model designator name(s) {clash} clash with --designators")
+    _check_models_fit(models, args)
     results: list[dict[str, Any]] = []
-    total = len(args.env) * len(args.designators) * args.episodes
+    n_runs = len(args.designators) + sum(len(g) for g in models.values())
+    total = len(args.env) * n_runs * args.episodes
     with Progress(disable=not args.progress_bar, transient=True) as progress:
         task = progress.add_task("episodes", total=total)
         for env_id in args.env:
-            result, traces, env = evaluate_env(env_id, args, progress, task)
+            result, traces, env = evaluate_env(env_id, args, models, progress, task)
             results.append(result)
             if args.json:  # rewritten after every env: a later failure loses nothing
                 _write_json(Path(args.json), results, len(args.env))
@@ -391,6 +545,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     for result in results:
         print_table(result)
     return 0
+
+
+def _check_models_fit(models: dict[str, list[Any]], args: EvalArgs) -> None:
+    """Every model loads for every env (spaces, robot settings) before any episode runs."""
+    import gymnasium as gym
+
+    from agents.bundle import check_env_matches
+
+    for env_id in args.env:
+        env = gym.make(env_id, **args.parsed_env_kwargs())
+        try:
+            for group in models.values():
+                for bundle in group:
+                    check_env_matches(bundle, env)
+        finally:
+            env.close()
 
 
 def _write_json(path: Path, results: list[dict[str, Any]], n_envs: int) -> None:

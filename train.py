@@ -1,25 +1,30 @@
-"""Train a PPO waypoint designator (Stable-Baselines3) on any registered Gymnasium id.
+"""Train a waypoint designator (Stable-Baselines3 / sb3-contrib) on any registered Gymnasium id.
 
 Example::
 
-    python train.py --env TrajExt/LeaderFollow-v0 --hyperparams ppo --seed 0 --out runs/ppo
+    python train.py --env TrajExt/LeaderFollow-v0 --algo ppo --seed 0 --out runs/ppo
 
-Hyperparameters come from a YAML file under ``agents/hyperparams/`` (``--hyperparams ppo`` →
-``agents/hyperparams/ppo.yml``; a path also works), RL-Zoo style: the ``default`` block, then the
-block named after ``--env`` overriding it. CLI ``--timesteps`` / ``--n-envs`` / ``--normalize``
-override the preset.
+``--algo`` is ``ppo``, ``sac`` or ``maskable_ppo`` (``agents.learned.ALGORITHMS``).
+Hyperparameters come from a YAML file under ``agents/hyperparams/`` (default: the one named after
+the algorithm; ``--hyperparams NAME`` → ``agents/hyperparams/NAME.yml``; a path also works),
+RL-Zoo style: the ``default`` block, then the block named after ``--env`` overriding it. Every key
+is checked against the algorithm's constructor (name and type) before any work is done. CLI
+``--timesteps`` / ``--n-envs`` / ``--normalize`` override the preset.
 
-``OUT/`` receives:
+``OUT/`` receives model bundles (``agents.bundle``: ``model.zip``, ``vecnormalize.pkl`` when
+normalised, ``manifest.json`` with the algorithm, env, wrappers, spaces and file hashes):
 
-* ``model.zip`` (+ ``vecnormalize.pkl`` when observations/rewards are normalised) — the final
-  policy, loadable with ``agents.learned.load_ppo``;
-* ``config.yml`` — the arguments and the resolved hyperparameters (also ``args.json``);
-* ``checkpoints/rl_model_<N>_steps.zip`` (+ ``rl_model_vecnormalize_<N>_steps.pkl``) every
-  ``checkpoint_freq`` steps; ``--resume`` continues from the latest one with the step counter going
-  on (``reset_num_timesteps=False``) towards the same ``--timesteps`` total, using the run's saved
-  ``config.yml``;
-* ``best/best_model.zip`` (+ ``best/vecnormalize.pkl``) from the EvalCallback, ``eval/`` its
-  ``evaluations.npz``; ``tb/`` TensorBoard logs; ``summary.json`` (steps, wall time, steps/s).
+* ``OUT/`` itself — the final policy (``evaluate.py --model OUT``);
+* ``OUT/best/`` — the EvalCallback's best policy; ``eval/evaluations.npz`` its log;
+* ``OUT/checkpoints/step_<N>/`` every ``checkpoint_freq`` steps, saved between rollouts, so the
+  weights were trained on exactly N steps; each written to a temporary folder and renamed;
+* ``config.yml`` (the arguments and resolved hyperparameters), ``tb/`` TensorBoard logs,
+  ``summary.json`` (steps, wall time, steps/s, seed).
+
+``--resume`` continues from the newest intact checkpoint (a corrupt one is skipped with a warning)
+with every setting, the seed included, from the run's ``config.yml``, towards the same total or a
+larger ``--timesteps``; a finished run refuses it otherwise. ``--overwrite`` deletes every file of
+an earlier run in OUT first.
 
 Seeds: training env ``rank`` is seeded ``seed + rank``; the EvalCallback env
 ``5·10^5 + seed·10^3``; ``evaluate.py`` uses ``10^6 + seed·10^4 + i`` (``agents.cli.eval_seed``).
@@ -32,9 +37,10 @@ import dataclasses
 import inspect
 import json
 import platform
-import re
+import shutil
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,6 +51,7 @@ import yaml
 from agents.cli import EVAL_CALLBACK_SEED_BASE, check_env_id, parse_args, run_main
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "agents" / "hyperparams"
+ALGOS = ("ppo", "sac", "maskable_ppo")
 
 EXTRA_KEYS = frozenset(
     {
@@ -57,15 +64,32 @@ EXTRA_KEYS = frozenset(
         "eval_episodes",
         "checkpoint_freq",
         "residual",
+        "discrete",
         "rejection_penalty",
+        "pretrain",
     }
 )
 NORMALIZE_KEYS = frozenset({"norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"})
+PRETRAIN_KEYS = frozenset({"demonstrator", "episodes", "epochs", "batch_size", "learning_rate"})
 MERGED_KEYS = ("env_kwargs", "policy_kwargs", "normalize")
-_RESERVED_PPO = frozenset(
+_RESERVED = frozenset(
     {"self", "policy", "env", "tensorboard_log", "verbose", "seed", "device", "_init_setup_model"}
 )
-_CHECKPOINT = re.compile(r"^rl_model_(\d+)_steps\.zip$")
+_SCHEDULES = frozenset({"learning_rate", "clip_range"})
+_POSITIVE_INTS = frozenset(
+    {"n_steps", "batch_size", "n_epochs", "buffer_size", "gradient_steps", "target_update_interval"}
+)
+_UNIT_INTERVAL = frozenset({"gamma", "gae_lambda", "tau"})
+RUN_FILES = (
+    "model.zip",
+    "vecnormalize.pkl",
+    "manifest.json",
+    "config.yml",
+    "args.json",
+    "summary.json",
+)
+RUN_DIRS = ("checkpoints", "best", "eval", "tb")
+"""What a run writes into OUT; ``--overwrite`` deletes exactly these."""
 
 
 @dataclass
@@ -73,6 +97,7 @@ class TrainArgs:
     """Command-line arguments of ``train.py`` (one typed object; help per field)."""
 
     env: str = field(default="TrajExt/LeaderFollow-v0", metadata={"help": "registered env id"})
+    algo: str = field(default="ppo", metadata={"help": "algorithm", "choices": list(ALGOS)})
     timesteps: int | None = field(
         default=None, metadata={"help": "total env steps (default: the preset's n_timesteps)"}
     )
@@ -81,14 +106,19 @@ class TrainArgs:
     )
     seed: int = field(default=0, metadata={"help": "run seed: env rank r gets seed+r"})
     out: str = field(default="runs/ppo", metadata={"help": "output directory"})
-    hyperparams: str = field(
-        default="ppo",
-        metadata={"help": "preset name under agents/hyperparams/ (ppo, demo) or a YAML path"},
+    hyperparams: str | None = field(
+        default=None,
+        metadata={
+            "help": "preset name under agents/hyperparams/ or a YAML path (default: --algo's)"
+        },
+    )
+    name: str | None = field(
+        default=None,
+        metadata={"help": "designator name in benchmark tables (default: the preset's name)"},
     )
     resume: bool = field(default=False, metadata={"help": "continue from OUT's latest checkpoint"})
     overwrite: bool = field(
-        default=False,
-        metadata={"help": "allow a fresh run in an OUT that already holds checkpoints"},
+        default=False, metadata={"help": "delete an earlier run's files in OUT, then train"}
     )
     vec_env: str = field(
         default="dummy",
@@ -122,8 +152,14 @@ class TrainArgs:
             raise ValueError(f"--seed must be >= 0, got {self.seed}")
         if self.threads <= 0:
             raise ValueError(f"--threads must be > 0, got {self.threads}")
+        if self.verbose not in (0, 1, 2):
+            raise ValueError(f"--verbose must be 0, 1 or 2, got {self.verbose}")
         if self.resume and self.overwrite:
             raise ValueError("--resume and --overwrite exclude each other")
+        if self.name is not None and not self.name.replace("_", "").replace("-", "").isalnum():
+            raise ValueError(f"--name must be letters, digits, '_' or '-', got {self.name!r}")
+        if self.hyperparams is None:
+            self.hyperparams = self.algo
 
 
 # -- hyperparameters -------------------------------------------------------------------------
@@ -143,23 +179,99 @@ def preset_path(name_or_path: str) -> Path:
     return candidate
 
 
-def _ppo_keys() -> frozenset[str]:
-    from stable_baselines3 import PPO
+def algo_defaults(algo: str) -> dict[str, Any]:
+    """Constructor keyword arguments of ``algo`` a preset may set, with their defaults."""
+    from agents.learned import algorithm_class
 
-    return frozenset(inspect.signature(PPO.__init__).parameters) - _RESERVED_PPO
+    params = inspect.signature(algorithm_class(algo).__init__).parameters
+    return {k: p.default for k, p in params.items() if k not in _RESERVED}
 
 
-def resolve_hyperparams(path: Path, env_id: str) -> dict[str, Any]:
-    """The preset's ``default`` block overridden by its ``env_id`` block, validated.
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _check_value(path: Path, key: str, value: Any, default: Any) -> None:
+    """Type/range of one algorithm keyword, judged by the constructor's default."""
+    where = f"{path}: {key}"
+    if key in _SCHEDULES:
+        if isinstance(value, str):
+            if not value.startswith("lin_") or not _is_number(_float_or_none(value[4:])):
+                raise ValueError(f"{where} must be a number or 'lin_<x>', got {value!r}")
+            return
+        if not _is_number(value) or not value > 0:
+            raise ValueError(f"{where} must be a number > 0 or 'lin_<x>', got {value!r}")
+        return
+    if key == "policy_kwargs":
+        if not isinstance(value, dict):
+            raise ValueError(f"{where} must be a mapping, got {value!r}")
+        return
+    if key == "train_freq":
+        ok = (isinstance(value, int) and not isinstance(value, bool) and value > 0) or (
+            isinstance(value, list)
+            and len(value) == 2
+            and isinstance(value[0], int)
+            and value[0] > 0
+            and value[1] in ("step", "episode")
+        )
+        if not ok:
+            raise ValueError(
+                f"{where} must be an int > 0 or [int, 'step'|'episode'], got {value!r}"
+            )
+        return
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f"{where} must be true or false, got {value!r}")
+    elif isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{where} must be an int, got {value!r}")
+        if key in _POSITIVE_INTS and value <= 0:
+            raise ValueError(f"{where} must be > 0, got {value!r}")
+        if key == "learning_starts" and value < 0:
+            raise ValueError(f"{where} must be >= 0, got {value!r}")
+    elif isinstance(default, float):
+        if key == "ent_coef" and isinstance(value, str) and value.startswith("auto"):
+            return
+        if not _is_number(value) or value != value or abs(value) == float("inf"):
+            raise ValueError(f"{where} must be a finite number, got {value!r}")
+        if key in _UNIT_INTERVAL and not 0 < value <= 1:
+            raise ValueError(f"{where} must be in (0, 1], got {value!r}")
+        if value < 0:
+            raise ValueError(f"{where} must be >= 0, got {value!r}")
+    elif isinstance(default, str) and not isinstance(value, str | int | float):
+        raise ValueError(f"{where} must be a string or a number, got {value!r}")
+
+
+def _float_or_none(text: str) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def resolve_hyperparams(path: Path, env_id: str, algo: str) -> dict[str, Any]:
+    """The preset's ``default`` block overridden by its ``env_id`` block, validated for ``algo``.
 
     Dict-valued keys (``env_kwargs``, ``policy_kwargs``, ``normalize``) merge key by key.
 
     Raises:
-        ValueError: no ``default`` block, an unknown key, or a bad value.
+        ValueError: unreadable YAML, no ``default`` mapping, an unknown key, a wrongly typed or
+            out-of-range value — one line naming the file and the key.
     """
-    data = yaml.safe_load(path.read_text())
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise ValueError(f"{path}: not valid YAML{at} ({problem})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot be read ({exc})") from None
     if not isinstance(data, dict) or "default" not in data:
         raise ValueError(f"{path}: a hyperparameter file needs a top-level 'default' block")
+    for block in ("default", env_id):
+        if data.get(block) is not None and not isinstance(data[block], dict):
+            raise ValueError(f"{path}: block {block!r} must be a mapping, got {data[block]!r}")
     resolved = copy.deepcopy(data["default"] or {})
     override = copy.deepcopy(data.get(env_id) or {})
     for key, value in override.items():
@@ -167,16 +279,39 @@ def resolve_hyperparams(path: Path, env_id: str) -> dict[str, Any]:
             resolved[key] = {**resolved[key], **value}
         else:
             resolved[key] = value
-    unknown = sorted(set(resolved) - EXTRA_KEYS - _ppo_keys())
+    defaults = algo_defaults(algo)
+    unknown = sorted(set(resolved) - EXTRA_KEYS - set(defaults))
     if unknown:
-        raise ValueError(f"{path}: unknown hyperparameter key(s) {unknown}")
+        raise ValueError(f"{path}: unknown hyperparameter key(s) {unknown} for {algo}")
+    for key, value in resolved.items():
+        if key in defaults:
+            _check_value(path, key, value, defaults[key])
     resolved.setdefault("policy", "MlpPolicy")
     resolved.setdefault("normalize", False)
     resolved.setdefault("env_kwargs", {})
     resolved.setdefault("eval_freq", 10_000)
     resolved.setdefault("eval_episodes", 5)
     resolved.setdefault("checkpoint_freq", 10_000)
-    normalize = resolved["normalize"]
+    _check_extras(path, resolved, algo)
+    return resolved
+
+
+def _check_extras(path: Path, hp: dict[str, Any], algo: str) -> None:
+    """The project's own preset keys (see ``agents/hyperparams/ppo.yml``)."""
+    if not isinstance(hp["policy"], str):
+        raise ValueError(f"{path}: policy must be a policy name, got {hp['policy']!r}")
+    for key in ("n_timesteps", "n_envs", "eval_episodes", "checkpoint_freq"):
+        if key in hp and (
+            isinstance(hp[key], bool) or not isinstance(hp[key], int) or hp[key] <= 0
+        ):
+            raise ValueError(f"{path}: {key} must be an int > 0, got {hp[key]!r}")
+    if (
+        isinstance(hp["eval_freq"], bool)
+        or not isinstance(hp["eval_freq"], int)
+        or hp["eval_freq"] < 0
+    ):
+        raise ValueError(f"{path}: eval_freq must be an int >= 0, got {hp['eval_freq']!r}")
+    normalize = hp["normalize"]
     if isinstance(normalize, dict):
         bad = sorted(set(normalize) - NORMALIZE_KEYS)
         if bad:
@@ -184,29 +319,56 @@ def resolve_hyperparams(path: Path, env_id: str) -> dict[str, Any]:
                 f"{path}: unknown normalize key(s) {bad}; known {sorted(NORMALIZE_KEYS)}"
             )
     elif not isinstance(normalize, bool):
-        raise ValueError(f"{path}: normalize must be a bool or a dict, got {normalize!r}")
-    if not isinstance(resolved["env_kwargs"], dict):
-        raise ValueError(f"{path}: env_kwargs must be a mapping")
-    residual = resolved.get("residual")
+        raise ValueError(f"{path}: normalize must be a bool or a mapping, got {normalize!r}")
+    if not isinstance(hp["env_kwargs"], dict):
+        raise ValueError(f"{path}: env_kwargs must be a mapping, got {hp['env_kwargs']!r}")
+    residual = hp.get("residual")
     if residual is not None and residual is not False:
         if not isinstance(residual, dict) or set(residual) - {"base", "scale"}:
             raise ValueError(f"{path}: residual must be false or {{base: NAME, scale: S}}")
-    penalty = resolved.get("rejection_penalty", 0.0)
-    if isinstance(penalty, bool) or not isinstance(penalty, int | float) or not penalty >= 0:
+        if algo == "maskable_ppo":
+            raise ValueError(f"{path}: residual needs a continuous action ({algo} is discrete)")
+    discrete = hp.get("discrete")
+    if discrete is not None and discrete is not False:
+        if not isinstance(discrete, dict):
+            raise ValueError(
+                f"{path}: discrete must be false or a mapping of DiscreteWaypoints args"
+            )
+        if residual:
+            raise ValueError(f"{path}: residual and discrete exclude each other")
+    if algo == "maskable_ppo" and not discrete:
+        raise ValueError(
+            f"{path}: maskable_ppo needs a 'discrete' block (the masked waypoint grid)"
+        )
+    if algo != "maskable_ppo" and discrete:
+        raise ValueError(f"{path}: 'discrete' needs --algo maskable_ppo (the mask), not {algo}")
+    penalty = hp.get("rejection_penalty", 0.0)
+    if not _is_number(penalty) or not 0 <= penalty < float("inf"):
         raise ValueError(f"{path}: rejection_penalty must be a number >= 0, got {penalty!r}")
-    return resolved
+    pretrain = hp.get("pretrain")
+    if pretrain is not None and pretrain is not False:
+        if not isinstance(pretrain, dict) or set(pretrain) - PRETRAIN_KEYS:
+            raise ValueError(
+                f"{path}: pretrain must be false or a mapping with keys {sorted(PRETRAIN_KEYS)}"
+            )
+        if residual:
+            raise ValueError(f"{path}: pretrain clones a designator; a residual starts as one")
+        for key in ("episodes", "epochs", "batch_size"):
+            value = pretrain.get(key, 1)
+            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+                raise ValueError(f"{path}: pretrain.{key} must be an int > 0, got {value!r}")
 
 
 def _wrapper(hp: dict[str, Any]) -> dict[str, Any]:
-    """make_vec_env keyword arguments applying the residual wrapper and the training-only
-    rejection penalty (``agents.learned.TrainingWrapper``), if configured."""
-    residual = hp.get("residual")
+    """make_vec_env keyword arguments applying the run's training-time wrappers, if any."""
+    residual = hp.get("residual") or None
+    discrete = hp.get("discrete") or None
     penalty = float(hp.get("rejection_penalty") or 0.0)
-    if not residual and penalty == 0:
+    if not residual and not discrete and penalty == 0:
         return {}
     from agents.learned import TrainingWrapper
 
-    return {"wrapper_class": TrainingWrapper(residual or None, penalty)}
+    return {"wrapper_class": TrainingWrapper(residual, penalty, discrete)}
 
 
 def _activation(name: str) -> Any:
@@ -227,22 +389,22 @@ def _activation(name: str) -> Any:
 def _schedule(value: Any, name: str) -> Any:
     """A float, or ``"lin_<x>"``: linear decay from x to 0 over training (RL-Zoo notation)."""
     if isinstance(value, str):
-        if not value.startswith("lin_"):
-            raise ValueError(f"{name} must be a number or 'lin_<x>', got {value!r}")
         start = float(value[4:])
         return lambda progress_remaining: progress_remaining * start
     return float(value)
 
 
-def ppo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
-    """Constructor keyword arguments of PPO from resolved hyperparameters."""
+def algo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
+    """Constructor keyword arguments of the algorithm from resolved hyperparameters."""
     kwargs = {k: v for k, v in hp.items() if k not in EXTRA_KEYS}
     if "policy_kwargs" in kwargs:
         pk = dict(kwargs["policy_kwargs"])
         if isinstance(pk.get("activation_fn"), str):
             pk["activation_fn"] = _activation(pk["activation_fn"])
         kwargs["policy_kwargs"] = pk
-    for name in ("learning_rate", "clip_range"):
+    if isinstance(kwargs.get("train_freq"), list):
+        kwargs["train_freq"] = tuple(kwargs["train_freq"])
+    for name in _SCHEDULES:
         if name in kwargs:
             kwargs[name] = _schedule(kwargs[name], name)
     return kwargs
@@ -258,6 +420,25 @@ def _vecnormalize_kwargs(hp: dict[str, Any]) -> dict[str, Any] | None:
     kwargs = dict(normalize) if isinstance(normalize, dict) else {}
     kwargs.setdefault("gamma", float(hp.get("gamma", 0.99)))
     return kwargs
+
+
+def check_env_kwargs(env_id: str, hp: dict[str, Any]) -> None:
+    """Build one env (and its training wrappers) in this process, so that a bad ``env_kwargs``
+    key is a one-line error here instead of a dead subprocess worker."""
+    import gymnasium as gym
+
+    try:
+        env = gym.make(env_id, **dict(hp["env_kwargs"]))
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"env_kwargs rejected by {env_id}: {exc}") from None
+    try:
+        wrapper = _wrapper(hp).get("wrapper_class")
+        if wrapper is not None:
+            env = wrapper(env)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"training wrappers rejected: {exc}") from None
+    finally:
+        env.close()
 
 
 def make_envs(env_id: str, n_envs: int, seed: int, hp: dict[str, Any], vec_env: str) -> Any:
@@ -285,42 +466,92 @@ def make_envs(env_id: str, n_envs: int, seed: int, hp: dict[str, Any], vec_env: 
     return VecNormalize(venv, **vn) if vn is not None else venv
 
 
-def _latest_checkpoint(ckpt_dir: Path) -> tuple[Path, int] | None:
-    found = [
-        (p, int(m.group(1)))
-        for p in ckpt_dir.glob("rl_model_*_steps.zip")
-        if (m := _CHECKPOINT.match(p.name)) is not None
-    ]
-    return max(found, key=lambda item: item[1]) if found else None
+def checkpoint_dir(out: Path, steps: int) -> Path:
+    """``OUT/checkpoints/step_<N>``: the bundle of the weights trained on exactly N steps."""
+    return out / "checkpoints" / f"step_{steps:010d}"
+
+
+def checkpoints(out: Path) -> list[tuple[int, Path]]:
+    """Checkpoint bundles of a run, newest first (temporary folders of a save are ignored)."""
+    found = []
+    for p in (out / "checkpoints").glob("step_*"):
+        tail = p.name[len("step_") :]
+        if p.is_dir() and tail.isdigit():
+            found.append((int(tail), p))
+    return sorted(found, reverse=True)
+
+
+def latest_good_checkpoint(out: Path) -> tuple[int, Path] | None:
+    """The newest intact bundle of a run to resume from: the final one (``OUT/``) or a
+    checkpoint; a corrupt one is skipped with a warning naming it."""
+    from agents.bundle import read_bundle
+
+    candidates = checkpoints(out)
+    try:
+        final = read_bundle(out)
+        candidates.append((int(final.manifest["num_timesteps"]), out))
+    except ValueError:
+        pass  # no final bundle yet (or an interrupted one): the checkpoints decide
+    for steps, path in sorted(candidates, key=lambda c: c[0], reverse=True):
+        try:
+            read_bundle(path)
+        except ValueError as exc:
+            print(f"warning: skipping checkpoint {path} ({exc})", file=sys.stderr)
+            continue
+        return steps, path
+    return None
 
 
 def _callbacks(
-    args: TrainArgs, hp: dict[str, Any], out: Path, n_envs: int, train_env: Any
+    args: TrainArgs,
+    hp: dict[str, Any],
+    out: Path,
+    n_envs: int,
+    train_env: Any,
+    manifest: dict[str, Any],
 ) -> list[Any]:
-    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
-    class SaveVecNormalize(BaseCallback):
-        """Saves the training VecNormalize statistics next to a new best model."""
+    from agents.bundle import write_bundle, write_bundle_dir
 
-        def __init__(self, path: Path) -> None:
+    stats = train_env if isinstance(train_env, VecNormalize) else None
+
+    class BundleCheckpoint(BaseCallback):
+        """Every ``freq`` steps, between rollouts (so the weights hold exactly
+        ``num_timesteps`` steps of training), saves a checkpoint bundle in one rename."""
+
+        def __init__(self, freq: int) -> None:
             super().__init__()
-            self.path = path
+            self.freq = freq
+            self.last = 0
+
+        def _on_training_start(self) -> None:
+            self.last = self.num_timesteps
+
+        def _on_rollout_start(self) -> None:
+            if self.num_timesteps - self.last >= self.freq:
+                self.last = self.num_timesteps
+                write_bundle_dir(
+                    out / "checkpoints",
+                    checkpoint_dir(out, self.num_timesteps).name,
+                    self.model,
+                    stats,
+                    manifest,
+                )
 
         def _on_step(self) -> bool:
-            if isinstance(train_env, VecNormalize):
-                train_env.save(str(self.path))
             return True
 
-    callbacks: list[Any] = [
-        CheckpointCallback(
-            save_freq=max(int(hp["checkpoint_freq"]) // n_envs, 1),
-            save_path=str(out / "checkpoints"),
-            name_prefix="rl_model",
-            save_vecnormalize=True,
-        )
-    ]
+    class SaveBestBundle(BaseCallback):
+        """On a new best evaluation: the best model as a bundle in ``OUT/best/``."""
+
+        def _on_step(self) -> bool:
+            write_bundle(out / "best", self.model, stats, manifest)
+            return True
+
+    callbacks: list[Any] = [BundleCheckpoint(int(hp["checkpoint_freq"]))]
     if int(hp["eval_freq"]) > 0:
         eval_env = make_vec_env(
             args.env,
@@ -329,18 +560,23 @@ def _callbacks(
             env_kwargs=dict(hp["env_kwargs"]),
             **_wrapper(hp),
         )
-        if isinstance(train_env, VecNormalize):
+        if stats is not None:
             # statistics are copied from the training env before every evaluation (SB3 sync)
             eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
+        eval_cls: Any = EvalCallback
+        if args.algo == "maskable_ppo":
+            from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback
+
+            eval_cls = MaskableEvalCallback
         callbacks.append(
-            EvalCallback(
+            eval_cls(
                 eval_env,
                 n_eval_episodes=int(hp["eval_episodes"]),
                 eval_freq=max(int(hp["eval_freq"]) // n_envs, 1),
-                best_model_save_path=str(out / "best"),
+                best_model_save_path=None,
                 log_path=str(out / "eval"),
                 deterministic=True,
-                callback_on_new_best=SaveVecNormalize(out / "best" / "vecnormalize.pkl"),
+                callback_on_new_best=SaveBestBundle(),
                 verbose=0,
             )
         )
@@ -352,30 +588,80 @@ def _versions() -> dict[str, str]:
     import stable_baselines3
     import torch
 
+    import trajext_gym
+
     return {
         "python": platform.python_version(),
+        "trajext_gym": trajext_gym.__version__,
         "gymnasium": gymnasium.__version__,
         "stable_baselines3": stable_baselines3.__version__,
         "torch": str(torch.__version__),
     }
 
 
+def _manifest(args: TrainArgs, hp: dict[str, Any], venv: Any) -> dict[str, Any]:
+    """The manifest fields of every bundle of this run (``agents.bundle``)."""
+    from agents.bundle import make_manifest
+
+    return make_manifest(
+        algo=args.algo,
+        designator=args.name or Path(str(args.hyperparams)).stem,
+        env_id=args.env,
+        env_kwargs=hp["env_kwargs"],
+        wrappers=hp,
+        policy_spaces=venv,
+        seed=args.seed,
+        versions=_versions(),
+    )
+
+
 # -- main ---------------------------------------------------------------------------------------
 
 
-def _config_for(args: TrainArgs, out: Path) -> dict[str, Any]:
-    """The run's hyperparameters: from OUT/config.yml on --resume, else from the preset + CLI."""
-    if args.resume:
-        saved = out / "config.yml"
-        if not saved.is_file():
-            raise ValueError(f"--resume: {saved} not found (nothing to resume)")
+def _saved_config(out: Path) -> dict[str, Any]:
+    saved = out / "config.yml"
+    if not saved.is_file():
+        raise ValueError(f"--resume: {saved} not found (nothing to resume)")
+    try:
         config = yaml.safe_load(saved.read_text())
-        if config["args"]["env"] != args.env:
+        if not isinstance(config["args"], dict) or not isinstance(config["hyperparams"], dict):
+            raise TypeError("args and hyperparams must be mappings")
+    except (yaml.YAMLError, TypeError, KeyError) as exc:
+        raise ValueError(f"--resume: {saved} is not a train.py config ({exc})") from None
+    return dict(config)
+
+
+def prepare(args: TrainArgs) -> tuple[TrainArgs, dict[str, Any]]:
+    """Validate everything before any work: env id, preset, env kwargs, OUT; returns the run's
+    arguments (from OUT/config.yml on --resume) and resolved hyperparameters."""
+    check_env_id(args.env)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a directory")
+    if args.resume:
+        config = _saved_config(out)
+        saved = config["args"]
+        if saved["env"] != args.env:
+            raise ValueError(f"--resume: {out} was trained on {saved['env']!r}, not {args.env!r}")
+        run_args = dataclasses.replace(
+            TrainArgs(**{k: v for k, v in saved.items() if k in TrainArgs.__dataclass_fields__}),
+            out=args.out,  # the folder may have been moved since
+            resume=True,
+            overwrite=False,
+            progress_bar=args.progress_bar,
+            verbose=args.verbose,
+            timesteps=args.timesteps,
+        )
+        hp = dict(config["hyperparams"])
+        done = _finished_steps(out)
+        target = args.timesteps if args.timesteps is not None else int(hp["n_timesteps"])
+        if done is not None and target <= done:
             raise ValueError(
-                f"--resume: {out} was trained on {config['args']['env']!r}, not {args.env!r}"
+                f"--resume: {out} has finished ({done} steps); pass --timesteps > {done} to go on"
             )
-        return dict(config["hyperparams"])
-    hp = resolve_hyperparams(preset_path(args.hyperparams), args.env)
+        hp["n_timesteps"] = target
+        return run_args, hp
+    hp = resolve_hyperparams(preset_path(str(args.hyperparams)), args.env, args.algo)
     overrides: dict[str, Any] = {
         "n_timesteps": args.timesteps,
         "n_envs": args.n_envs,
@@ -387,79 +673,114 @@ def _config_for(args: TrainArgs, out: Path) -> dict[str, Any]:
     for key in ("n_timesteps", "n_envs"):
         if not isinstance(hp.get(key), int) or hp[key] <= 0:
             raise ValueError(f"{key} must be a positive int (preset or CLI), got {hp.get(key)!r}")
-    return hp
+    check_env_kwargs(args.env, hp)
+    if out.is_dir() and any(out.iterdir()):
+        is_run = (out / "config.yml").is_file() or (out / "checkpoints").is_dir()
+        if not args.overwrite and is_run:
+            raise ValueError(f"{out} already holds a run: pass --resume or --overwrite")
+        if args.overwrite and not is_run:
+            raise ValueError(
+                f"--overwrite: {out} is not empty and holds no train.py run (no config.yml); "
+                "refusing to delete anything there"
+            )
+    return args, hp
+
+
+def _finished_steps(out: Path) -> int | None:
+    """Steps of a finished run (its summary.json), or None."""
+    summary = out / "summary.json"
+    if not summary.is_file():
+        return None
+    try:
+        return int(json.loads(summary.read_text())["num_timesteps"])
+    except (ValueError, KeyError, TypeError):
+        return None
+
+
+def clear_run(out: Path) -> None:
+    """Delete every file an earlier run wrote into ``out`` (:data:`RUN_FILES`, :data:`RUN_DIRS`)."""
+    for name in RUN_FILES:
+        (out / name).unlink(missing_ok=True)
+    for name in RUN_DIRS:
+        if (out / name).exists():
+            shutil.rmtree(out / name)
 
 
 def train(args: TrainArgs) -> dict[str, Any]:
     """Run one training job; returns the summary written to ``OUT/summary.json``."""
     import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
 
-    check_env_id(args.env)
+    from agents.bundle import write_bundle
+    from agents.learned import algorithm_class
+
+    args, hp = prepare(args)
     out = Path(args.out)
-    ckpt_dir = out / "checkpoints"
-    hp = _config_for(args, out)
-    if not args.resume and not args.overwrite and _latest_checkpoint(ckpt_dir) is not None:
-        raise ValueError(f"{out} already holds checkpoints: pass --resume or --overwrite")
-    if args.resume and args.timesteps is not None:
-        hp["n_timesteps"] = args.timesteps
     total = int(hp["n_timesteps"])
     n_envs = int(hp["n_envs"])
     torch.set_num_threads(args.threads)
+    cls = algorithm_class(args.algo)
 
-    out.mkdir(parents=True, exist_ok=True)
     if args.overwrite:
-        for stale in ckpt_dir.glob("rl_model_*"):
-            stale.unlink()
-    config = {"args": dataclasses.asdict(args), "hyperparams": hp, "versions": _versions()}
-    if not args.resume:
-        (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
-    (out / "args.json").write_text(json.dumps(dataclasses.asdict(args), indent=2))
-
+        clear_run(out)
+    out.mkdir(parents=True, exist_ok=True)
     venv = make_envs(args.env, n_envs, args.seed, hp, args.vec_env)
     resumed_from: int | None = None
     if args.resume:
-        latest = _latest_checkpoint(ckpt_dir)
+        latest = latest_good_checkpoint(out)
         if latest is None:
-            raise ValueError(f"--resume: no checkpoint in {ckpt_dir}")
-        path, steps = latest
-        stats = ckpt_dir / f"rl_model_vecnormalize_{steps}_steps.pkl"
-        if isinstance(venv, VecNormalize):
-            if not stats.is_file():
-                raise ValueError(f"--resume: {stats} missing for checkpoint {path.name}")
-            venv = VecNormalize.load(str(stats), venv.venv)
-        model = PPO.load(path, env=venv, device="cpu", tensorboard_log=str(out / "tb"))
+            venv.close()
+            raise ValueError(f"--resume: no intact checkpoint in {out / 'checkpoints'}")
+        steps, path = latest
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        from agents.bundle import read_bundle
+
+        bundle = read_bundle(path)
+        if bundle.vecnormalize_path is not None:
+            venv = VecNormalize.load(str(bundle.vecnormalize_path), venv.venv)
+        model = cls.load(bundle.model_path, env=venv, device="cpu", tensorboard_log=str(out / "tb"))
         model.set_random_seed(args.seed + steps)
-        resumed_from = model.num_timesteps
+        resumed_from = int(model.num_timesteps)
+        (out / "summary.json").unlink(missing_ok=True)
     else:
-        model = PPO(
-            hp["policy"],
-            venv,
-            seed=args.seed,
-            device="cpu",
-            verbose=args.verbose,
-            tensorboard_log=str(out / "tb"),
-            **ppo_kwargs(hp),
-        )
+        try:
+            model = cls(
+                hp["policy"],
+                venv,
+                seed=args.seed,
+                device="cpu",
+                verbose=args.verbose,
+                tensorboard_log=str(out / "tb"),
+                **algo_kwargs(hp),
+            )
+        except (AssertionError, ValueError, TypeError, KeyError) as exc:
+            venv.close()
+            raise ValueError(f"hyperparameters rejected by {cls.__name__}: {exc}") from None
+        config = {"args": dataclasses.asdict(args), "hyperparams": hp, "versions": _versions()}
+        (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+        if hp.get("pretrain"):
+            _pretrain(model, args, hp, out)
+    manifest = _manifest(args, hp, venv)
     remaining = max(total - model.num_timesteps, 0)
     start = time.perf_counter()
     if remaining > 0:
         model.learn(
             total_timesteps=remaining,
-            callback=_callbacks(args, hp, out, n_envs, venv),
+            callback=_callbacks(args, hp, out, n_envs, venv, manifest),
             reset_num_timesteps=not args.resume,
             progress_bar=args.progress_bar,
-            tb_log_name="ppo",
+            tb_log_name=args.algo,
         )
     wall = time.perf_counter() - start
-    model.save(out / "model.zip")
-    if isinstance(venv, VecNormalize):
-        venv.save(str(out / "vecnormalize.pkl"))
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    write_bundle(out, model, venv if isinstance(venv, VecNormalize) else None, manifest)
     venv.close()
     trained = int(model.num_timesteps) - (resumed_from or 0)
     summary = {
         "env_id": args.env,
+        "algo": args.algo,
+        "designator": manifest["designator"],
         "num_timesteps": int(model.num_timesteps),
         "resumed_from": resumed_from,
         "wall_time_s": round(wall, 2),
@@ -471,10 +792,51 @@ def train(args: TrainArgs) -> dict[str, Any]:
     return summary
 
 
+def _pretrain(model: Any, args: TrainArgs, hp: dict[str, Any], out: Path) -> None:
+    """Behaviour-cloning warm start (``pretrain`` preset block): demonstrations of a designator
+    on seeds ``PRETRAIN_SEED_BASE + seed·10^3 + i``, supervised fit of the policy and its critic
+    (``agents.imitation``); the loss history goes to ``OUT/pretrain.json``."""
+    import gymnasium as gym
+
+    from agents import make_designator
+    from agents.cli import PRETRAIN_SEED_BASE
+    from agents.imitation import collect_demonstrations, pretrain
+
+    spec = dict(hp["pretrain"])
+    env = gym.make(args.env, **dict(hp["env_kwargs"]))
+    wrapper = None
+    if hp.get("discrete"):
+        from trajext_gym.envs.wrappers import DiscreteWaypoints
+
+        discrete = dict(hp["discrete"])
+        wrapper = lambda e: DiscreteWaypoints(e, **discrete)  # noqa: E731
+    demonstrator = make_designator(str(spec.get("demonstrator", "pursuit")), env)
+    demos = collect_demonstrations(
+        env,
+        demonstrator,
+        int(spec.get("episodes", 50)),
+        PRETRAIN_SEED_BASE + args.seed * 10**3,
+        wrapper=wrapper,
+    )
+    env.close()
+    history = pretrain(
+        model,
+        demos,
+        epochs=int(spec.get("epochs", 50)),
+        batch_size=int(spec.get("batch_size", 256)),
+        lr=float(spec.get("learning_rate", 1e-3)),
+        seed=args.seed,
+    )
+    record = {"demonstrator": spec.get("demonstrator", "pursuit"), "steps": demos.n_steps}
+    (out / "pretrain.json").write_text(json.dumps({**record, "history": history}, default=float))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point (see the module docstring)."""
     args = parse_args(TrainArgs, __doc__.splitlines()[0], argv)
-    summary = train(args)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*get_wrapper_attr.*")
+        summary = train(args)
     print(json.dumps(summary))
     return 0
 

@@ -2,7 +2,10 @@
 
 ``REGISTRY`` maps a name to a factory ``factory(env, *, seed=None, **kwargs)``; use
 ``make_designator(name, env, **kwargs)``. Names: ``random``, ``pursuit``, ``feasible_search``
-(observation + the env's what-if query) and ``ppo`` (``model_path=`` a ``train.py`` model).
+(observation + the env's what-if query), ``planner`` (search over sampled leader futures on env
+snapshots) and ``oracle`` (the same search on the true state: privileged, for analysis only).
+Trained policies are loaded from their model bundles with :func:`load_policy` (``evaluate.py
+--model``).
 """
 
 from agents.base import REGISTRY, BaseDesignator, Designator, make_designator, register
@@ -13,20 +16,23 @@ from agents.heuristic import (
     RandomDesignator,
     SearchParams,
 )
-from agents.learned import SB3Designator, find_vecnormalize, load_ppo
+from agents.learned import SB3Designator, load_policy
+from agents.planner import OracleDesignator, PlannerDesignator, PlannerParams
 
 __all__ = [
     "REGISTRY",
     "BaseDesignator",
     "Designator",
     "FeasibleSearchDesignator",
+    "OracleDesignator",
+    "PlannerDesignator",
+    "PlannerParams",
     "PursuitDesignator",
     "PursuitParams",
     "RandomDesignator",
     "SB3Designator",
     "SearchParams",
-    "find_vecnormalize",
-    "load_ppo",
+    "load_policy",
     "make_designator",
     "register",
 ]

@@ -133,9 +133,9 @@ def make_designator(name: str, env: gym.Env, **kwargs: Any) -> Designator:
     """Build the designator registered as ``name`` for ``env``.
 
     Args:
-        name: a key of :data:`REGISTRY` (``random``, ``pursuit``, ``feasible_search``, ``ppo``).
+        name: a key of :data:`REGISTRY` (``random``, ``pursuit``, ``feasible_search``, ...).
         env: the environment it will act in (its spaces and documented helpers are read).
-        **kwargs: forwarded to the factory (e.g. ``seed=``, ``model_path=`` for ``ppo``).
+        **kwargs: forwarded to the factory (e.g. ``seed=``).
 
     Raises:
         ValueError: unknown name (the message lists the known ones).

@@ -20,6 +20,7 @@ from typing import Any, NoReturn, TypeVar
 __all__ = [
     "EVAL_CALLBACK_SEED_BASE",
     "EVAL_SEED_BASE",
+    "PRETRAIN_SEED_BASE",
     "build_parser",
     "check_env_id",
     "eval_seed",
@@ -33,6 +34,9 @@ EVAL_SEED_BASE = 10**6
 """Evaluation episode i of run seed s is reset with ``10**6 + s * 10**4 + i`` (``i < 10**4``)."""
 EVAL_CALLBACK_SEED_BASE = 5 * 10**5
 """``train.py``'s EvalCallback environment is seeded with ``5 * 10**5 + s * 10**3``."""
+PRETRAIN_SEED_BASE = 7 * 10**5
+"""``train.py``'s behaviour-cloning demonstrations: episode i of run seed s is reset with
+``7 * 10**5 + s * 10**3 + i``."""
 
 
 def eval_seed(seed: int, episode: int) -> int:
@@ -86,7 +90,7 @@ def build_parser(cls: type[Any], description: str) -> argparse.ArgumentParser:
         text = f.metadata.get("help", "")
         if default is not None and tp is not bool:
             text += f" (default: {' '.join(map(str, default)) if isinstance(default, list) else default})"
-        elif tp is bool:
+        elif tp is bool and default is not None:
             text += f" (default: {'on' if default else 'off'})"
         kwargs: dict[str, Any] = {"help": text, "default": default}
         if "choices" in f.metadata:

@@ -1,75 +1,53 @@
 """Learned designators: a thin adapter from a Stable-Baselines3 policy to :class:`Designator`.
 
-``ppo`` loads a PPO policy written by ``train.py`` (``OUT/model.zip``) and, when the run used
-``VecNormalize``, its observation statistics (``OUT/vecnormalize.pkl``; found automatically next to
-the model, see :func:`find_vecnormalize`). The policy sees the observation only.
+:func:`load_policy` reads a model bundle written by ``train.py`` (``agents.bundle``: the model,
+its ``VecNormalize`` statistics if any, and a manifest saying which algorithm and which
+training-time wrappers made it), checks that the env matches what the policy was trained for,
+and returns an :class:`SB3Designator` that reproduces the training-time action pipeline: a plain
+policy, a residual on an observation-only heuristic (:class:`ResidualActionWrapper`), or a
+masked discrete choice over the waypoint grid (``trajext_gym.envs.wrappers.DiscreteWaypoints``).
+The policy sees the observation only; a discrete policy's mask comes from the env's what-if check.
 """
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
-from stable_baselines3 import PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-from agents.base import BaseDesignator, register
+from agents.base import BaseDesignator
 
 __all__ = [
+    "ALGORITHMS",
     "RejectionPenaltyWrapper",
     "ResidualActionWrapper",
     "SB3Designator",
     "TrainingWrapper",
-    "check_spaces",
-    "find_run_config",
-    "find_vecnormalize",
-    "load_ppo",
+    "algorithm_class",
+    "load_policy",
 ]
 
-_CHECKPOINT = re.compile(r"^(?P<prefix>.+)_(?P<steps>\d+)_steps$")
+ALGORITHMS: dict[str, tuple[str, str]] = {
+    "ppo": ("stable_baselines3", "PPO"),
+    "sac": ("stable_baselines3", "SAC"),
+    "maskable_ppo": ("sb3_contrib", "MaskablePPO"),
+}
+"""``--algo`` name → (module, class) of the Stable-Baselines3 / sb3-contrib algorithm."""
 
 
-def find_vecnormalize(model_path: str | Path) -> Path | None:
-    """Return the VecNormalize statistics file that belongs to ``model_path``, if any.
+def algorithm_class(name: str) -> type[BaseAlgorithm]:
+    """The SB3 class of algorithm ``name`` (:data:`ALGORITHMS`); ``ValueError`` if unknown."""
+    import importlib
 
-    Looked up in order: ``<dir>/vecnormalize.pkl`` (``train.py``'s ``model.zip`` and
-    ``best/best_model.zip``), then the ``CheckpointCallback`` naming
-    ``<prefix>_vecnormalize_<N>_steps.pkl`` for a checkpoint ``<prefix>_<N>_steps.zip``.
-    """
-    path = Path(model_path)
-    match = _CHECKPOINT.match(path.stem)
-    if match is not None:
-        ckpt = path.with_name(f"{match['prefix']}_vecnormalize_{match['steps']}_steps.pkl")
-        if ckpt.is_file():
-            return ckpt
-    sibling = path.with_name("vecnormalize.pkl")
-    return sibling if sibling.is_file() else None
-
-
-def find_run_config(model_path: str | Path) -> Path | None:
-    """``config.yml`` of the ``train.py`` run that wrote ``model_path`` (its dir or the parent)."""
-    path = Path(model_path).resolve()
-    for folder in (path.parent, path.parent.parent):
-        if (folder / "config.yml").is_file():
-            return folder / "config.yml"
-    return None
-
-
-def residual_settings(model_path: str | Path) -> dict[str, Any] | None:
-    """The ``residual`` block of the run's hyperparameters, or None (plain policy)."""
-    config = find_run_config(model_path)
-    if config is None:
-        return None
-    import yaml
-
-    data = yaml.safe_load(config.read_text()) or {}
-    residual = (data.get("hyperparams") or {}).get("residual")
-    return dict(residual) if residual else None
+    if name not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {name!r}; known: {sorted(ALGORITHMS)}")
+    module, cls = ALGORITHMS[name]
+    return getattr(importlib.import_module(module), cls)  # type: ignore[no-any-return]
 
 
 class ResidualActionWrapper(gym.ActionWrapper):
@@ -145,22 +123,35 @@ class RejectionPenaltyWrapper(gym.Wrapper):
 
 
 class TrainingWrapper:
-    """``make_vec_env`` ``wrapper_class`` of ``train.py``: residual and/or rejection penalty.
+    """``make_vec_env`` ``wrapper_class`` of ``train.py``: the training-time wrappers of a run.
 
-    ``TrainingWrapper(residual={...} | None, rejection_penalty=x)(env)`` applies
-    :class:`ResidualActionWrapper` (innermost, so the shaping sees the executed action's outcome)
-    then :class:`RejectionPenaltyWrapper` when ``rejection_penalty > 0``.
+    ``TrainingWrapper(residual=..., discrete=..., rejection_penalty=x)(env)`` applies, inside
+    out: :class:`ResidualActionWrapper` (``residual={base, scale}``) or the masked discrete grid
+    (``discrete={n_directions, radii, include_none}``, ``trajext_gym.envs.wrappers
+    .DiscreteWaypoints``), then :class:`RejectionPenaltyWrapper` when ``rejection_penalty > 0``
+    (outermost, so the shaping sees the executed action's outcome). Residual and discrete exclude
+    each other. A bundle's manifest stores these settings; :func:`load_policy` reapplies them.
     """
 
     def __init__(
-        self, residual: dict[str, Any] | None = None, rejection_penalty: float = 0.0
+        self,
+        residual: dict[str, Any] | None = None,
+        rejection_penalty: float = 0.0,
+        discrete: dict[str, Any] | None = None,
     ) -> None:
+        if residual and discrete:
+            raise ValueError("residual and discrete exclude each other")
         self.residual = dict(residual) if residual else None
+        self.discrete = dict(discrete) if discrete else None
         self.rejection_penalty = float(rejection_penalty)
 
     def __call__(self, env: gym.Env) -> gym.Env:
         if self.residual is not None:
             env = ResidualActionWrapper(env, **self.residual)
+        if self.discrete is not None:
+            from trajext_gym.envs.wrappers import DiscreteWaypoints
+
+            env = DiscreteWaypoints(env, **self.discrete)
         if self.rejection_penalty > 0:
             env = RejectionPenaltyWrapper(env, self.rejection_penalty)
         return env
@@ -177,38 +168,21 @@ def combine_residual(
     return np.clip(a, space.low, space.high).astype(np.float32)
 
 
-def check_spaces(model: BaseAlgorithm, env: gym.Env) -> None:
-    """Raise ``ValueError`` unless the model's observation and action shapes match ``env``'s."""
-    if model.observation_space.shape != env.observation_space.shape:
-        raise ValueError(
-            f"model observation shape {model.observation_space.shape} != environment "
-            f"observation shape {env.observation_space.shape}"
-        )
-    if model.action_space.shape != env.action_space.shape:
-        raise ValueError(
-            f"model action shape {model.action_space.shape} != environment action shape "
-            f"{env.action_space.shape}"
-        )
-
-
 class SB3Designator(BaseDesignator):
-    """Wrap any SB3 model (``.predict``) as a designator.
+    """Wrap an SB3 model (``.predict``) as a designator, with its training-time action pipeline.
 
     Args:
-        model: a loaded SB3 algorithm whose observation/action spaces match ``env``'s.
-        env: the environment the designator acts in (spaces are checked against the model's).
+        model: a loaded SB3 algorithm whose observation space is the env's.
+        env: the environment the designator acts in.
         vecnormalize: observation statistics used in training, or None; they are frozen
             (``training=False``) and rewards are not normalised.
         residual: ``{"base": name, "scale": s}`` when the policy was trained as a residual on an
-            observation-only designator (:class:`ResidualActionWrapper`); None for a plain one.
-        deterministic: act with the policy's mean action (default) instead of sampling.
+            observation-only designator (:class:`ResidualActionWrapper`).
+        discrete: the ``DiscreteWaypoints`` settings when the policy chooses among a masked grid
+            of waypoints (the mask is the env's batched what-if check, as in training).
+        deterministic: act with the policy's mode instead of sampling.
         name: the designator's table name.
-
-    Raises:
-        ValueError: the model's spaces do not match the environment's.
     """
-
-    uses_env = False
 
     def __init__(
         self,
@@ -219,32 +193,41 @@ class SB3Designator(BaseDesignator):
         deterministic: bool = True,
         name: str = "ppo",
         residual: dict[str, Any] | None = None,
+        discrete: dict[str, Any] | None = None,
     ) -> None:
         super().__init__(env.action_space)
-        check_spaces(model, env)
         self.residual_base: Any = None
         self.residual_scale = 0.0
+        self.grid: Any = None
         if residual:
             from agents.base import make_designator
 
-            unknown = sorted(set(residual) - {"base", "scale"})
-            if unknown:
-                raise ValueError(f"unknown residual key(s) {unknown}; known: base, scale")
             self.residual_base = make_designator(residual.get("base", "pursuit"), env)
             self.residual_scale = float(residual.get("scale", 0.5))
+        if discrete:
+            from trajext_gym.envs.wrappers import DiscreteWaypoints
+
+            self.grid = DiscreteWaypoints(env, **discrete)
         if vecnormalize is not None:
             vecnormalize.training = False
             vecnormalize.norm_reward = False
+        self.uses_env = self.grid is not None
         self.model = model
         self.vecnormalize = vecnormalize
         self.deterministic = deterministic
         self.name = name
 
     def act(self, obs: NDArray[np.floating], env: gym.Env | None = None) -> NDArray[np.float32]:
-        """Return the policy's action for ``obs`` (clipped to the action space by SB3)."""
+        """The policy's action for ``obs`` in the env's action space."""
         x = np.asarray(obs, dtype=np.float32)[None, :]
         if self.vecnormalize is not None:
             x = np.asarray(self.vecnormalize.normalize_obs(x), dtype=np.float32)
+        if self.grid is not None:
+            masks = self.grid.masks_for(self._require_env(env))
+            index, _ = self.model.predict(
+                x, deterministic=self.deterministic, action_masks=masks[None, :]
+            )
+            return self.grid.action(int(np.asarray(index).reshape(-1)[0]))
         action, _ = self.model.predict(x, deterministic=self.deterministic)
         a = np.asarray(action, dtype=np.float32).reshape(self.action_space.shape)
         if self.residual_base is not None:
@@ -258,49 +241,58 @@ class SB3Designator(BaseDesignator):
             self.residual_base.reset(seed=seed)
 
 
-def load_ppo(
-    model_path: str | Path,
+def load_policy(
+    path: str | Path,
     env: gym.Env,
     *,
-    vecnormalize_path: str | Path | None = None,
     deterministic: bool = True,
     seed: int | None = None,
 ) -> SB3Designator:
-    """Load a PPO designator from ``model_path`` (and its VecNormalize statistics).
+    """Load the model bundle at ``path`` (a bundle directory or its ``model.zip``) for ``env``.
 
-    When the run's ``config.yml`` (next to the model or one level up) has a ``residual`` block,
-    the policy is applied as a residual on that base designator, as in training.
-
-    Args:
-        model_path: a ``.zip`` written by ``train.py`` (model, best model or checkpoint).
-        env: the environment to act in.
-        vecnormalize_path: explicit statistics file; default :func:`find_vecnormalize`.
-        deterministic: use the mean action.
-        seed: seeds the policy's sampling (only matters with ``deterministic=False``).
+    The bundle is verified (manifest, file hashes: ``agents.bundle.read_bundle``) and the env
+    checked against the training env (spaces, robot settings: ``check_env_matches``) before any
+    file is unpickled. The designator is named after the manifest's ``designator``.
 
     Raises:
-        ValueError: missing model/statistics file or mismatched spaces.
+        ValueError: an incomplete, corrupt or inconsistent bundle, an env it was not trained
+            for, or a model file that does not load; one line naming the problem.
     """
-    path = Path(model_path)
-    if not path.is_file():
-        raise ValueError(f"model file not found: {path}")
-    model = PPO.load(path, device="cpu")
-    check_spaces(model, env)
+    from agents.bundle import check_env_matches, read_bundle
+
+    bundle = read_bundle(path)
+    check_env_matches(bundle, env)
+    m = bundle.manifest
+    cls = algorithm_class(m["algo"])
+    try:
+        model = cls.load(bundle.model_path, device="cpu")
+    except Exception as exc:  # a zip that hashes right but does not load (e.g. saved corrupt)
+        raise ValueError(f"{bundle.model_path}: cannot be loaded as {m['algo']} ({exc})") from None
+    from agents.bundle import space_dict
+
+    if (
+        space_dict(model.observation_space) != m["observation_space"]
+        or space_dict(model.action_space) != m["action_space"]
+    ):
+        raise ValueError(f"{bundle.model_path}: the model's spaces differ from its manifest")
     if seed is not None:
         model.set_random_seed(seed)
-    stats = Path(vecnormalize_path) if vecnormalize_path is not None else find_vecnormalize(path)
     vecnorm: VecNormalize | None = None
+    stats = bundle.vecnormalize_path
     if stats is not None:
-        if not stats.is_file():
-            raise ValueError(f"VecNormalize statistics file not found: {stats}")
         # VecNormalize.load needs a VecEnv for its space checks; a view on `env` is enough
         # (it is never stepped through this wrapper).
-        vecnorm = VecNormalize.load(str(stats), DummyVecEnv([lambda: env]))
+        try:
+            vecnorm = VecNormalize.load(str(stats), DummyVecEnv([lambda: env]))
+        except Exception as exc:
+            raise ValueError(f"{stats}: cannot be loaded ({exc})") from None
+    wrappers = m["wrappers"]
     return SB3Designator(
-        model, env, vecnorm, deterministic=deterministic, residual=residual_settings(path)
+        model,
+        env,
+        vecnorm,
+        deterministic=deterministic,
+        name=bundle.name,
+        residual=wrappers.get("residual"),
+        discrete=wrappers.get("discrete"),
     )
-
-
-@register("ppo")
-def _make_ppo(env: gym.Env, *, model_path: str | Path, seed: int | None = None, **kw: Any) -> Any:
-    return load_ppo(model_path, env, seed=seed, **kw)

@@ -73,9 +73,12 @@ def test_train_writes_a_loadable_model(trained: Path) -> None:
 
     model = PPO.load(trained / "model.zip", device="cpu")
     assert model.num_timesteps >= 256
-    assert (trained / "vecnormalize.pkl").is_file()
-    assert (trained / "best" / "best_model.zip").is_file()
-    assert sorted(p.name for p in (trained / "checkpoints").glob("rl_model_*_steps.zip"))
+    for bundle in (trained, trained / "best", *sorted((trained / "checkpoints").glob("step_*"))):
+        names = {p.name for p in bundle.iterdir()}
+        assert {"model.zip", "vecnormalize.pkl", "manifest.json"} <= names, bundle
+    manifest = json.loads((trained / "manifest.json").read_text())
+    assert manifest["algo"] == "ppo" and manifest["normalize"] is True
+    assert manifest["num_timesteps"] == model.num_timesteps
     config = (trained / "config.yml").read_text()
     assert "n_steps: 64" in config and ENV_ID in config
     assert (
@@ -88,10 +91,7 @@ def test_resume_continues_the_step_counter(trained: Path, tmp_path: Path) -> Non
 
     out = tmp_path / "resumed"
     shutil.copytree(trained, out)
-    ckpts = sorted(
-        int(p.stem.split("_")[2]) for p in (out / "checkpoints").glob("rl_model_*_steps.zip")
-    )
-    last = ckpts[-1]
+    last = json.loads((out / "summary.json").read_text())["num_timesteps"]
     proc = run(
         "train.py",
         "--env",
@@ -105,12 +105,11 @@ def test_resume_continues_the_step_counter(trained: Path, tmp_path: Path) -> Non
     )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["resumed_from"] == last
+    assert summary["resumed_from"] == last  # the finished run's final bundle is the newest
     assert summary["num_timesteps"] >= 512
-    after = sorted(
-        int(p.stem.split("_")[2]) for p in (out / "checkpoints").glob("rl_model_*_steps.zip")
-    )
-    assert after[-1] > last and after[-1] >= 512
+    assert summary["seed"] == 1  # from the run's config.yml, not the CLI default
+    after = sorted(int(p.name[5:]) for p in (out / "checkpoints").glob("step_*"))
+    assert after[-1] > last
 
 
 def test_fresh_run_refuses_to_clobber_checkpoints(trained: Path) -> None:
@@ -128,7 +127,7 @@ def test_evaluate_writes_every_metric_and_repeats(trained: Path, tmp_path: Path)
         "--seed",
         "7",
         "--model",
-        str(trained / "model.zip"),
+        str(trained),
         "--no-progress-bar",
     ]
     first, second = tmp_path / "a.json", tmp_path / "b.json"
@@ -137,8 +136,11 @@ def test_evaluate_writes_every_metric_and_repeats(trained: Path, tmp_path: Path)
     assert run("evaluate.py", *args, "--json", str(second)).returncode == 0
     a, b = json.loads(first.read_text()), json.loads(second.read_text())
     assert a["env_id"] == ENV_ID and a["episodes"] == 2 and a["seed"] == 7
-    assert set(a["designators"]) == {"random", "pursuit", "feasible_search", "ppo"}
+    assert set(a["designators"]) == {"random", "pursuit", "feasible_search", "tiny"}
+    assert set(a["comparisons"]) == {"random", "feasible_search", "tiny"}
     for name, metrics in a["designators"].items():
+        metrics.pop("seeds", None)
+        b["designators"][name].pop("seeds", None)
         for key in METRICS:
             assert key in metrics, (name, key)
         metrics.pop("mean_decision_ms")
@@ -183,9 +185,9 @@ def test_evaluate_several_envs_writes_a_list(tmp_path: Path) -> None:
         ("train.py", ["--timesteps", "-5"], "--timesteps must be > 0"),
         ("train.py", ["--hyperparams", "no_such_preset"], "unknown hyperparameter preset"),
         ("evaluate.py", ["--env", "TrajExt/Nope-v0"], "unknown environment id"),
-        ("evaluate.py", ["--model", "missing/model.zip"], "--model file not found"),
+        ("evaluate.py", ["--model", "missing/model.zip"], "--model not found"),
         ("evaluate.py", ["--episodes", "0"], "--episodes must be > 0"),
-        ("evaluate.py", ["--designators", "oracle"], "unknown designator"),
+        ("evaluate.py", ["--designators", "nobody"], "unknown designator"),
     ],
 )
 def test_bad_cli_input_exits_with_one_line(
@@ -227,22 +229,27 @@ def test_hyperparams_merge_env_block_and_reject_unknown_keys(tmp_path: Path) -> 
         "default:\n  n_steps: 64\n  env_kwargs: {dt: 2.0}\n  policy_kwargs: {net_arch: [8]}\n"
         f"{ENV_ID}:\n  n_steps: 32\n  env_kwargs: {{m: 2}}\n"
     )
-    hp = resolve_hyperparams(path, ENV_ID)
+    hp = resolve_hyperparams(path, ENV_ID, "ppo")
     assert hp["n_steps"] == 32
     assert hp["env_kwargs"] == {"dt": 2.0, "m": 2}
-    assert resolve_hyperparams(path, "TrajExt/LeaderFollowOpen-v0")["n_steps"] == 64
+    assert resolve_hyperparams(path, "TrajExt/LeaderFollowOpen-v0", "ppo")["n_steps"] == 64
     path.write_text("default:\n  n_stepz: 64\n")
     with pytest.raises(ValueError, match=r"unknown hyperparameter key.*n_stepz"):
-        resolve_hyperparams(path, ENV_ID)
+        resolve_hyperparams(path, ENV_ID, "ppo")
     path.write_text("n_steps: 64\n")
     with pytest.raises(ValueError, match="'default' block"):
-        resolve_hyperparams(path, ENV_ID)
+        resolve_hyperparams(path, ENV_ID, "ppo")
     path.write_text("default:\n  rejection_penalty: 1.5\n")
-    assert resolve_hyperparams(path, ENV_ID)["rejection_penalty"] == 1.5
+    assert resolve_hyperparams(path, ENV_ID, "ppo")["rejection_penalty"] == 1.5
     for bad in ("-1.0", "yes", "'a'"):
         path.write_text(f"default:\n  rejection_penalty: {bad}\n")
         with pytest.raises(ValueError, match="rejection_penalty must be a number >= 0"):
-            resolve_hyperparams(path, ENV_ID)
-    for name in ("ppo", "ppo_plain", "demo"):  # the shipped presets resolve for every id
+            resolve_hyperparams(path, ENV_ID, "ppo")
+    from agents.learned import ALGORITHMS
+
+    shipped = sorted((ROOT / "agents" / "hyperparams").glob("*.yml"))
+    assert len(shipped) >= 3
+    for preset in shipped:  # the shipped presets resolve for every id, for their algorithm
+        algo = preset.stem if preset.stem in ALGORITHMS else "ppo"
         for env_id in (ENV_ID, "TrajExt/LeaderFollowOpen-v0", "TrajExt/LeaderFollowCluttered-v0"):
-            assert resolve_hyperparams(preset_path(name), env_id)["n_timesteps"] > 0
+            assert resolve_hyperparams(preset_path(preset.stem), env_id, algo)["n_timesteps"] > 0

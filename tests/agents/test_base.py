@@ -20,7 +20,8 @@ BOX = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
 
 
 def test_registry_names() -> None:
-    assert {"random", "pursuit", "feasible_search", "ppo"} <= set(agents.REGISTRY)
+    assert {"random", "pursuit", "feasible_search"} <= set(agents.REGISTRY)
+    assert "ppo" not in agents.REGISTRY  # trained policies come from bundles (load_policy)
 
 
 def test_unknown_designator_names_the_known_ones() -> None:

@@ -295,15 +295,26 @@ def tiny_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
         policy_kwargs={"net_arch": [8]},
     )
     model.learn(32)
-    model.save(out / "model.zip")
-    venv.save(str(out / "vecnormalize.pkl"))
-    return out / "model.zip"
+    from agents.bundle import make_manifest, write_bundle
+
+    manifest = make_manifest(
+        algo="ppo",
+        designator="tiny",
+        env_id="TrajExt/LeaderFollow-v0",
+        env_kwargs={},
+        wrappers={},
+        policy_spaces=venv,
+    )
+    write_bundle(out / "plain", model, venv, manifest)
+    manifest["wrappers"]["residual"] = {"base": "pursuit", "scale": 0.25}
+    write_bundle(out / "residual", model, venv, manifest)
+    return out / "plain" / "model.zip"
 
 
 def test_ppo_designator_loads_with_statistics(tiny_model: Path) -> None:
     env = gym.make("TrajExt/LeaderFollow-v0")
-    assert agents.find_vecnormalize(tiny_model) == tiny_model.with_name("vecnormalize.pkl")
-    ppo = agents.make_designator("ppo", env, model_path=tiny_model)
+    ppo = agents.load_policy(tiny_model, env)
+    assert ppo.name == "tiny"
     assert ppo.vecnormalize is not None and not ppo.vecnormalize.training
     for action in _rollout(env, ppo, seed=2, steps=10):
         assert env.action_space.contains(action)
@@ -315,11 +326,11 @@ def test_ppo_designator_rejects_missing_file_and_wrong_space(
     tiny_model: Path, tmp_path: Path
 ) -> None:
     env = gym.make("TrajExt/LeaderFollow-v0")
-    with pytest.raises(ValueError, match="model file not found"):
-        agents.make_designator("ppo", env, model_path=tmp_path / "none.zip")
+    with pytest.raises(ValueError, match="model not found"):
+        agents.load_policy(tmp_path / "none.zip", env)
     other = gym.make("TrajExt/LeaderFollow-v0", lidar_rays=8)
-    with pytest.raises(ValueError, match="observation shape"):
-        agents.load_ppo(tiny_model, other, vecnormalize_path=None)
+    with pytest.raises(ValueError, match="observation space"):
+        agents.load_policy(tiny_model, other)
 
 
 def test_residual_wrapper_with_zero_correction_is_pursuit() -> None:
@@ -350,17 +361,10 @@ def test_residual_wrapper_rejects_search_base_and_bad_scale() -> None:
         ResidualActionWrapper(env, scale=0.0)
 
 
-def test_ppo_designator_applies_the_residual_of_its_run(tiny_model: Path, tmp_path: Path) -> None:
-    import shutil
-
-    run = tmp_path / "run"
-    run.mkdir()
-    for name in ("model.zip", "vecnormalize.pkl"):
-        shutil.copy(tiny_model.with_name(name), run / name)
-    (run / "config.yml").write_text("hyperparams:\n  residual: {base: pursuit, scale: 0.25}\n")
+def test_ppo_designator_applies_the_residual_of_its_bundle(tiny_model: Path) -> None:
     env = gym.make("TrajExt/LeaderFollow-v0")
-    residual = agents.make_designator("ppo", env, model_path=run / "model.zip")
-    plain = agents.make_designator("ppo", env, model_path=tiny_model)
+    residual = agents.load_policy(tiny_model.parent.parent / "residual", env)
+    plain = agents.load_policy(tiny_model, env)
     pursuit = agents.make_designator("pursuit", env)
     obs, _ = env.reset(seed=8)
     expected = np.clip(pursuit(obs) + 0.25 * plain(obs), -1, 1)

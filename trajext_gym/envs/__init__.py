@@ -12,11 +12,13 @@ from trajext_gym.envs.leader_follow import (
 )
 from trajext_gym.envs.observation import ObservationCodec, target_to_action
 from trajext_gym.envs.reward import REWARD_TERMS
+from trajext_gym.envs.wrappers import DiscreteWaypoints
 
 __all__ = [
     "LEVELS",
     "REWARD_TERMS",
     "VIOLATION_NAMES",
+    "DiscreteWaypoints",
     "LeaderFollowConfig",
     "LeaderFollowEnv",
     "ObservationCodec",

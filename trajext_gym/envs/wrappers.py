@@ -1,0 +1,276 @@
+"""Wrappers of the TrajExt environments.
+
+See :class:`DiscreteWaypoints` (its docstring is the documentation).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["DiscreteWaypoints"]
+
+
+class DiscreteWaypoints(
+    gym.ActionWrapper[NDArray[np.float32], np.int64, NDArray[np.float32]],
+    gym.utils.RecordConstructorArgs,
+):
+    r"""Designate the waypoint from a fixed polar grid, with an action mask of the feasible ones.
+
+    The paper's retry loop (DesignateWaypoint → CheckRestrictions → next candidate, Kawabata
+    2016, Algorithm 1) turned into an action mask: the continuous ``Box`` action of a
+    ``TrajExt/*`` environment becomes ``Discrete(n)``, and :meth:`action_masks` says which of the
+    ``n`` candidates the environment would accept now (one batched what-if query,
+    ``env.unwrapped.check_waypoints``). It works with sb3-contrib's ``MaskablePPO`` as is.
+
+    ## Action Space
+
+    ``Discrete(K + 1)`` with ``K = n_directions · len(radii)`` (``Discrete(K)`` with
+    ``include_none=False``, the grid then starting at index 0):
+
+    * index 0 = NONE. With ``stop_action=True`` in the env config it is the voluntary stop
+      (``(0, 0, +1)``: come to rest at the end of the current segment, no penalty, always
+      accepted). Otherwise it is the zero action ``(0, 0)``, "come to rest at the anchor": a
+      waypoint like the others, which the restrictions may reject (it is then masked like any
+      other candidate).
+    * indices ``1 + i·n_directions + j`` (ring ``i``, direction ``j``): the env action
+      ``radii[i] · (cos θ_j, sin θ_j)`` with ``θ_j = 2πj / n_directions``, in the env's action
+      units (robot frame at the decision time, relative to the anchor; a radius of 1 is
+      ``action_scale`` metres, 0.8 m by default), clipped to the box; with ``stop_action=True``
+      the third component is -1 (go).
+
+    :attr:`grid_actions` holds the ``(n, action_dim)`` env action of every index;
+    :meth:`to_discrete` maps a continuous env action to the nearest index (behaviour cloning of
+    continuous designators). The observation space, rewards and ``info`` are the env's.
+
+    ## Action mask
+
+    :meth:`action_masks` returns a ``(n,)`` bool array: True where ``check_waypoints`` accepts
+    the candidate now (restrictions and collision sweep — the very test ``step`` applies, so a
+    masked-in action is never rejected). It is computed by ONE batched ``check_waypoints`` call
+    on the current state, on the first call after a ``reset``/``step``, and cached until the next
+    one. If no candidate is accepted, NONE alone is unmasked (all indices with
+    ``include_none=False``): the env then applies its usual handling — with ``stop_action`` the
+    voluntary stop; otherwise the zero action is rejected (penalty, Algorithm 1's STOP) and the
+    robot restarts from rest later; while coasting (STOP, m > 2, not yet at rest) the action is
+    ignored. Choosing a masked-out index is allowed: the env rejects it as it would the
+    continuous action. The mask is read through wrappers and VecEnvs by
+    ``sb3_contrib.common.maskable.utils.get_action_masks`` (``env_method("action_masks")``,
+    which uses gymnasium's ``get_wrapper_attr``), e.g. under ``Monitor`` or ``make_vec_env``.
+
+    ## Example
+
+    ::
+
+        import gymnasium as gym
+        import trajext_gym
+        from sb3_contrib import MaskablePPO
+        from sb3_contrib.common.maskable.utils import get_action_masks
+        from stable_baselines3.common.env_util import make_vec_env
+        from trajext_gym.envs import DiscreteWaypoints
+
+        venv = make_vec_env("TrajExt/LeaderFollow-v0", n_envs=4, wrapper_class=DiscreteWaypoints)
+        model = MaskablePPO("MlpPolicy", venv, seed=0).learn(100_000)
+        obs = venv.reset()
+        actions, _ = model.predict(obs, action_masks=get_action_masks(venv), deterministic=True)
+
+    Args:
+        env: a ``TrajExt/*`` environment (``gymnasium.make`` result or the raw env). No
+            action-transforming wrapper may sit between it and the raw env (the mask checks the
+            grid actions on ``env.unwrapped``).
+        n_directions: directions per ring (int >= 1).
+        radii: ring radii in action units, each in (0, 1], distinct.
+        include_none: add the NONE index 0 (default True).
+
+    Raises:
+        ValueError: a bad argument (the message names it), or ``env`` is not a TrajExt
+            environment with a ``Box`` action space.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        n_directions: int = 16,
+        radii: Sequence[float] = (0.3, 0.6, 1.0),
+        include_none: bool = True,
+    ) -> None:
+        gym.utils.RecordConstructorArgs.__init__(
+            self, n_directions=n_directions, radii=radii, include_none=include_none
+        )
+        gym.ActionWrapper.__init__(self, env)
+        if isinstance(n_directions, bool) or not isinstance(n_directions, (int, np.integer)):
+            raise ValueError(f"n_directions must be an int >= 1, got {n_directions!r}")
+        if n_directions < 1:
+            raise ValueError(f"n_directions must be an int >= 1, got {n_directions!r}")
+        try:
+            r = np.asarray(radii, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"radii must be a sequence of numbers, got {radii!r}") from None
+        if r.ndim != 1 or r.size == 0:
+            raise ValueError(f"radii must be a non-empty 1-D sequence, got {radii!r}")
+        if not np.all(np.isfinite(r)) or np.any(r <= 0.0) or np.any(r > 1.0):
+            raise ValueError(f"radii must all be in (0, 1], got {r.tolist()}")
+        if np.unique(r).size != r.size:
+            raise ValueError(f"radii must be distinct, got {r.tolist()}")
+        if not isinstance(include_none, (bool, np.bool_)):
+            raise ValueError(f"include_none must be a bool, got {include_none!r}")
+        base = env.unwrapped
+        if not callable(getattr(base, "check_waypoints", None)) or not hasattr(base, "config"):
+            raise ValueError(
+                f"env must be a TrajExt environment (with check_waypoints), got {type(base).__name__}"
+            )
+        box = env.action_space
+        if not isinstance(box, spaces.Box) or box.shape != (base.config.action_dim,):
+            raise ValueError(f"env must have the TrajExt Box action space, got {box!r}")
+        inner: Any = env
+        while isinstance(inner, gym.Wrapper):
+            if isinstance(inner, gym.ActionWrapper):
+                raise ValueError(
+                    f"env must not contain an action wrapper ({type(inner).__name__}): the mask "
+                    "checks the grid actions on env.unwrapped"
+                )
+            inner = inner.env
+
+        self.n_directions = int(n_directions)
+        self.radii: tuple[float, ...] = tuple(float(x) for x in r)
+        self.include_none = bool(include_none)
+        self.stop_action = bool(base.config.stop_action)
+
+        theta = 2.0 * np.pi * np.arange(self.n_directions) / self.n_directions
+        dirs = np.stack((np.cos(theta), np.sin(theta)), axis=1)
+        rings = (r[:, None, None] * dirs[None, :, :]).reshape(-1, 2)  # ring-major
+        xy = np.clip(rings, box.low[:2], box.high[:2])
+        if self.include_none:
+            xy = np.concatenate((np.zeros((1, 2)), xy), axis=0)
+        grid = xy
+        if self.stop_action:
+            go = np.full((xy.shape[0], 1), -1.0)
+            if self.include_none:
+                go[0, 0] = 1.0
+            grid = np.concatenate((xy, go), axis=1)
+        self._grid: NDArray[np.float32] = grid.astype(np.float32)
+        self._grid.setflags(write=False)
+        self._grid64 = self._grid.astype(np.float64)
+        self.action_space = spaces.Discrete(self._grid.shape[0])
+        self._mask: NDArray[np.bool_] | None = None
+        self._mask_key: tuple[Any, float] | None = None
+
+    # ------------------------------------------------------------------------------------------
+    @property
+    def grid_actions(self) -> NDArray[np.float32]:
+        """``(n, action_dim)`` float32 env action of every discrete index (read-only)."""
+        return self._grid
+
+    @property
+    def none_index(self) -> int | None:
+        """Index of NONE (0), or None with ``include_none=False``."""
+        return 0 if self.include_none else None
+
+    def action(self, action: Any) -> NDArray[np.float32]:
+        """The env action of discrete index ``action`` (an int, or an integer 0-d/size-1 array).
+
+        Raises:
+            ValueError: not an integer in ``[0, n)``.
+        """
+        a = np.asarray(action)
+        if a.size != 1 or a.ndim > 1 or not np.issubdtype(a.dtype, np.integer):
+            raise ValueError(f"action must be an integer index, got {action!r}")
+        i = int(a.reshape(()))
+        n = self._grid.shape[0]
+        if not 0 <= i < n:
+            raise ValueError(f"action must be in [0, {n}), got {i}")
+        return self._grid[i].copy()
+
+    def step(
+        self, action: Any
+    ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
+        self._mask = None
+        inner: Any = self.env  # (gymnasium types Wrapper.env with the wrapper's action type)
+        return inner.step(self.action(action))
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        self._mask = None
+        return self.env.reset(seed=seed, options=options)
+
+    def action_masks(self) -> NDArray[np.bool_]:
+        """``(n,)`` bool: True where the candidate would be accepted now (see the class docstring).
+
+        Cached per decision (one batched ``check_waypoints`` call after each reset/step); if no
+        candidate is accepted, NONE alone is True (every index with ``include_none=False``).
+        Returns a fresh copy.
+        """
+        base: Any = self.env.unwrapped
+        ext = base.extender  # raises ResetNeeded before the first reset
+        t = float(ext.t)
+        cached = self._mask_key
+        if self._mask is None or cached is None or cached[0] is not ext or cached[1] != t:
+            self._mask = self._compute_mask(base)
+            self._mask_key = (ext, t)
+        return self._mask.copy()
+
+    def masks_for(self, env: gym.Env[Any, Any]) -> NDArray[np.bool_]:
+        """:meth:`action_masks` of this grid for another env's current state (same rules).
+
+        For a policy that acts on an env this wrapper does not step (e.g. an evaluation env);
+        ``env`` must have the same action space as the wrapped one. Cached like
+        :meth:`action_masks` when ``env`` is the wrapped env.
+        """
+        base: Any = env.unwrapped
+        if base is self.env.unwrapped:
+            return self.action_masks()
+        if getattr(base, "action_space", None) != self.env.unwrapped.action_space:
+            raise ValueError(f"env has another action space: {getattr(base, 'action_space', None)}")
+        return self._compute_mask(base)
+
+    def _compute_mask(self, base: Any) -> NDArray[np.bool_]:
+        ok = np.array(base.check_waypoints(self._grid64).ok, dtype=bool)
+        if not ok.any():
+            if self.include_none:
+                ok[0] = True
+            else:
+                ok[:] = True
+        return ok
+
+    def to_discrete(self, action: ArrayLike) -> Any:
+        """Nearest grid index of a continuous env action (``(action_dim,)`` -> int,
+        ``(N, action_dim)`` -> ``(N,)`` int64).
+
+        The action is clipped to the box first; nearness is the Euclidean distance of the 2-D
+        waypoint part, NONE counting as the zero step (its waypoint is the anchor: "come to rest
+        where the current segment stops", also with ``stop_action``). With ``stop_action=True``
+        a stop request (third component > 0) maps to NONE.
+
+        Raises:
+            ValueError: wrong shape, non-finite values, or a stop request with
+                ``include_none=False``.
+        """
+        a = np.asarray(action, dtype=np.float64)
+        dim = self._grid.shape[1]
+        single = a.ndim == 1
+        if a.ndim not in (1, 2) or a.shape[-1] != dim:
+            raise ValueError(f"action must have shape ({dim},) or (N, {dim}), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError("action must be finite")
+        a2 = np.clip(a.reshape(-1, dim), -1.0, 1.0)
+        pts = self._grid64[:, :2]
+        d2 = ((a2[:, None, :2] - pts[None, :, :]) ** 2).sum(axis=-1)
+        idx = np.argmin(d2, axis=1).astype(np.int64)
+        if self.stop_action:
+            stop = a2[:, 2] > 0.0
+            if stop.any() and not self.include_none:
+                raise ValueError("a stop request cannot be mapped: include_none=False")
+            idx[stop] = 0
+        return int(idx[0]) if single else idx
+
+    def __repr__(self) -> str:
+        return (
+            f"<DiscreteWaypoints(n_directions={self.n_directions}, radii={self.radii}, "
+            f"include_none={self.include_none}){self.env}>"
+        )
