@@ -21,14 +21,17 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from agents.base import BaseDesignator
+from trajext_gym.envs.wrappers import DiscreteWaypoints
 
 __all__ = [
     "ALGORITHMS",
     "RejectionPenaltyWrapper",
     "ResidualActionWrapper",
+    "ResidualWaypointChoice",
     "SB3Designator",
     "TrainingWrapper",
     "algorithm_class",
+    "discrete_wrapper",
     "load_policy",
 ]
 
@@ -96,6 +99,95 @@ class ResidualActionWrapper(gym.ActionWrapper):
         return combine_residual(self.base(self._obs), action, self.scale, self._box)
 
 
+def discrete_wrapper(env: gym.Env, **settings: Any) -> Any:
+    """The masked discrete action wrapper a ``discrete`` preset block describes: with a ``base``
+    key, :class:`ResidualWaypointChoice` around that designator's waypoint, else the fixed grid
+    ``trajext_gym.envs.wrappers.DiscreteWaypoints``."""
+    if "base" in settings:
+        return ResidualWaypointChoice(env, **settings)
+    return DiscreteWaypoints(env, **settings)
+
+
+class ResidualWaypointChoice(DiscreteWaypoints):
+    """Masked choice among corrections of an observation-only designator's waypoint.
+
+    Like ``DiscreteWaypoints`` (index 0 = NONE, an action mask from one batched what-if
+    check), but the candidates follow the base designator: index 1 is the base's own action
+    (``pursuit`` by default), index ``2 + i·n_directions + j`` is ``clip(base + radii[i] ·
+    (cos θ_j, sin θ_j))`` in action units. The corrections and NONE are masked by the env's
+    what-if check; the base's own action is never masked, even when the env would reject it:
+    with the 2-D action a rejected waypoint is Algorithm 1's STOP, the only way to brake and
+    restart from rest in any direction, and pursuit relies on it (masking it out measured 130
+    → 35 mean return over 100 episodes). So a policy that always picks index 1 *is* the base
+    designator, and what RL learns is when a feasible correction or NONE beats it. The base
+    sees the observation only, like the policy.
+
+    Args:
+        env: a TrajExt environment (as for ``DiscreteWaypoints``).
+        base: registered name of an observation-only designator.
+        n_directions, radii, include_none: the correction grid (radii in action units).
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        base: str = "pursuit",
+        n_directions: int = 8,
+        radii: Any = (0.2, 0.5),
+        include_none: bool = True,
+    ) -> None:
+        from agents.base import make_designator
+
+        self.base = make_designator(base, env)
+        if self.base.uses_env:
+            raise ValueError(f"discrete base {base!r} uses the what-if query; need obs-only")
+        super().__init__(env, n_directions=n_directions, radii=radii, include_none=include_none)
+        gym.utils.RecordConstructorArgs.__init__(
+            self, base=base, n_directions=n_directions, radii=radii, include_none=include_none
+        )
+        self.base_name = base
+        fixed = self._grid64
+        start = 1 if self.include_none else 0
+        dim = fixed.shape[1]
+        zero = np.zeros((1, dim))
+        if self.stop_action:
+            zero[0, 2] = -1.0
+        self._head = fixed[:start].copy()  # NONE (fixed)
+        self._offsets = np.concatenate((zero, fixed[start:]), axis=0)  # base + 0, rings
+        self._set_grid(np.concatenate((self._head, self._offsets), axis=0))
+        self.action_space = gym.spaces.Discrete(self._grid.shape[0])
+
+    def _set_grid(self, grid: NDArray[np.float64]) -> None:
+        self._grid64 = grid
+        self._grid = grid.astype(np.float32)
+        self._grid.setflags(write=False)
+        self._mask = None
+
+    @property
+    def base_index(self) -> int:
+        """Index of the base designator's own action (1, or 0 with ``include_none=False``)."""
+        return 1 if self.include_none else 0
+
+    def _compute_mask(self, base: Any) -> NDArray[np.bool_]:
+        ok = super()._compute_mask(base)
+        ok[self.base_index] = True  # the base's waypoint is always allowed (see the docstring)
+        return ok
+
+    def observe(self, obs: NDArray[np.floating]) -> None:
+        """Centre the corrections on the base designator's action for ``obs``."""
+        a = np.asarray(self.base(obs), dtype=np.float64)
+        rows = self._offsets.copy()
+        rows[:, :2] = np.clip(a[None, :2] + rows[:, :2], -1.0, 1.0)
+        self._set_grid(np.concatenate((self._head, rows), axis=0))
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        self.base.reset(seed=seed)
+        return super().reset(seed=seed, options=options)
+
+    def __repr__(self) -> str:
+        return f"<ResidualWaypointChoice(base={self.base_name!r}, radii={self.radii}){self.env}>"
+
+
 class RejectionPenaltyWrapper(gym.Wrapper):
     """Training-only reward shaping: subtract ``penalty`` on every step whose waypoint was rejected.
 
@@ -149,9 +241,7 @@ class TrainingWrapper:
         if self.residual is not None:
             env = ResidualActionWrapper(env, **self.residual)
         if self.discrete is not None:
-            from trajext_gym.envs.wrappers import DiscreteWaypoints
-
-            env = DiscreteWaypoints(env, **self.discrete)
+            env = discrete_wrapper(env, **self.discrete)
         if self.rejection_penalty > 0:
             env = RejectionPenaltyWrapper(env, self.rejection_penalty)
         return env
@@ -205,9 +295,7 @@ class SB3Designator(BaseDesignator):
             self.residual_base = make_designator(residual.get("base", "pursuit"), env)
             self.residual_scale = float(residual.get("scale", 0.5))
         if discrete:
-            from trajext_gym.envs.wrappers import DiscreteWaypoints
-
-            self.grid = DiscreteWaypoints(env, **discrete)
+            self.grid = discrete_wrapper(env, **discrete)
         if vecnormalize is not None:
             vecnormalize.training = False
             vecnormalize.norm_reward = False
@@ -223,6 +311,7 @@ class SB3Designator(BaseDesignator):
         if self.vecnormalize is not None:
             x = np.asarray(self.vecnormalize.normalize_obs(x), dtype=np.float32)
         if self.grid is not None:
+            self.grid.observe(obs)
             masks = self.grid.masks_for(self._require_env(env))
             index, _ = self.model.predict(
                 x, deterministic=self.deterministic, action_masks=masks[None, :]
@@ -239,6 +328,9 @@ class SB3Designator(BaseDesignator):
     def reset(self, seed: int | None = None) -> None:
         if self.residual_base is not None:
             self.residual_base.reset(seed=seed)
+        base = getattr(self.grid, "base", None)
+        if base is not None:
+            base.reset(seed=seed)
 
 
 def load_policy(

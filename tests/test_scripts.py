@@ -245,11 +245,12 @@ def test_hyperparams_merge_env_block_and_reject_unknown_keys(tmp_path: Path) -> 
         path.write_text(f"default:\n  rejection_penalty: {bad}\n")
         with pytest.raises(ValueError, match="rejection_penalty must be a number >= 0"):
             resolve_hyperparams(path, ENV_ID, "ppo")
-    from agents.learned import ALGORITHMS
+    from train import TrainArgs
 
     shipped = sorted((ROOT / "agents" / "hyperparams").glob("*.yml"))
     assert len(shipped) >= 3
     for preset in shipped:  # the shipped presets resolve for every id, for their algorithm
-        algo = preset.stem if preset.stem in ALGORITHMS else "ppo"
+        algo = TrainArgs(hyperparams=preset.stem).algo
+        assert algo is not None
         for env_id in (ENV_ID, "TrajExt/LeaderFollowOpen-v0", "TrajExt/LeaderFollowCluttered-v0"):
             assert resolve_hyperparams(preset_path(preset.stem), env_id, algo)["n_timesteps"] > 0

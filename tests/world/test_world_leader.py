@@ -356,3 +356,146 @@ def test_the_wall_shortcut_refuses_exactly_past_the_documented_limit() -> None:
             before = calls[0]
             assert not leader._try_leg(heading, length, 0.3, "walk", "walk")
             assert (calls[0] > before) is queried, (target, axis, past)
+
+
+# -- copies and resampling (planning) ---------------------------------------------------------
+
+
+def test_a_deep_copy_walks_on_exactly_and_shares_nothing_mutable() -> None:
+    import copy
+
+    world = World(level=2)
+    world.reset(np.random.default_rng(4))
+    for _ in range(5):
+        world.step_leader(2.0)
+    twin = copy.deepcopy(world)
+    assert twin.leader._clear.__self__ is twin  # the copy's leg check asks the copy's scene
+    legs = [(a, b, p.tolist(), v.tolist(), k) for a, b, p, v, k in world.leader.legs]
+    for _ in range(30):
+        robot = twin.leader.position + np.array([0.6, 0.0])  # close enough to make it yield
+        path = np.tile(robot, (20, 1))
+        np.testing.assert_array_equal(
+            world.step_leader(2.0, robot_path=path)[1], twin.step_leader(2.0, robot_path=path)[1]
+        )
+        assert world.leader.waited == twin.leader.waited
+    other = copy.deepcopy(world)
+    before = [(a, b, p.tolist(), v.tolist(), k) for a, b, p, v, k in world.leader.legs]
+    for _ in range(10):
+        other.step_leader(2.0)
+    after = [(a, b, p.tolist(), v.tolist(), k) for a, b, p, v, k in world.leader.legs]
+    assert before == after and before != legs
+
+
+def _resampled(seed: int, position: np.ndarray, velocity: np.ndarray, **kw: float) -> World:
+    world = World(level=1)
+    world.reset(np.random.default_rng(3))
+    for _ in range(4):
+        world.step_leader(2.0)
+    world.resample_leader(position, velocity, np.random.default_rng(seed), **kw)
+    return world
+
+
+def _path(world: World, steps: int) -> np.ndarray:
+    return np.concatenate([world.step_leader(2.0)[1] for _ in range(steps)])
+
+
+def test_resample_starts_from_the_observed_state_and_is_repeatable() -> None:
+    ref = World(level=1)
+    ref.reset(np.random.default_rng(3))
+    for _ in range(4):
+        ref.step_leader(2.0)
+    t = ref.time
+    p = ref.leader.position.copy()
+    v = np.array([0.2, -0.1])
+    a = _resampled(7, p, v)
+    assert a.time == t
+    np.testing.assert_array_equal(a.leader.position, p)
+    np.testing.assert_allclose(a.leader.velocity, v, rtol=0, atol=1e-15)
+    assert not a.leader.is_standing and not a.leader.is_yielding and a.leader.waited == 0.0
+    pa = _path(a, 40)
+    np.testing.assert_allclose(pa[0], p + 0.1 * v, rtol=0, atol=1e-12)  # walks on with v
+    np.testing.assert_array_equal(pa, _path(_resampled(7, p, v), 40))  # same rng: same future
+    assert not np.array_equal(pa, _path(_resampled(8, p, v), 40))  # another: another
+    # the leader stays clear of obstacles and inside the arena on the redrawn plan
+    cfg = a.config
+    r = cfg.leader_radius
+    assert np.all(pa >= r) and np.all(pa[:, 0] <= cfg.arena_width - r)
+    assert np.all(pa[:, 1] <= cfg.arena_height - r)
+    for q in pa[::5]:
+        assert not a.collides(q, radius=r)
+
+
+def test_resample_forgets_the_previous_plan() -> None:
+    """The redraw depends on the observed state, the time, the scene and the generator only."""
+    import copy
+
+    world = World(level=1)
+    world.reset(np.random.default_rng(5))
+    twin = copy.deepcopy(world)
+    world.step_leader(2.0)
+    twin.step_leader(2.0, rng=np.random.default_rng(123))  # another plan from here on
+    for _ in range(6):
+        world.step_leader(2.0)
+        twin.step_leader(2.0)
+    assert world.time == twin.time
+    assert world.leader.legs[-1][0] != twin.leader.legs[-1][0]
+    p, v = world.leader.position.copy(), np.array([0.0, 0.25])  # (a free point)
+    for w in (world, twin):
+        w.resample_leader(p, v, np.random.default_rng(9))
+    np.testing.assert_array_equal(_path(world, 30), _path(twin, 30))
+
+
+def test_resample_standing_pauses_then_turns_from_the_given_heading() -> None:
+    ref = World(level=0)
+    ref.reset(np.random.default_rng(1))
+    p = ref.leader.position.copy()
+    cfg = ref.config
+    sub = cfg.leader_substep
+    for seed in range(8):
+        world = World(level=0)
+        world.reset(np.random.default_rng(1))
+        world.resample_leader(p, np.zeros(2), np.random.default_rng(seed), heading=0.25)
+        assert world.leader.is_standing
+        legs = world.leader.legs
+        assert legs[0][4] == "pause" and legs[0][1] - legs[0][0] >= sub - 1e-12
+        assert legs[0][1] - legs[0][0] <= cfg.leader_pause[1]
+        for _ in range(20):  # until it walks: its first leg turns from the given heading
+            world.step_leader(2.0)
+            if not world.leader.is_standing:
+                break
+        vx, vy = world.leader.velocity.tolist()
+        assert math.hypot(vx, vy) >= cfg.leader_speed_min - 1e-12
+        turn = math.remainder(math.atan2(vy, vx) - 0.25, 2 * math.pi)
+        assert abs(turn) <= min(math.pi, cfg.leader_turn_max * (1 + 15 / 4)) + 1e-12
+    # no heading given: drawn, repeatably
+    a, b = World(level=0), World(level=0)
+    for w in (a, b):
+        w.reset(np.random.default_rng(1))
+        w.resample_leader(p, np.zeros(2), np.random.default_rng(2))
+    np.testing.assert_array_equal(_path(a, 20), _path(b, 20))
+
+
+def test_resample_stores_the_generator_and_validates() -> None:
+    world = World(level=1)
+    world.reset(np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    p = world.leader.position.copy()
+    world.resample_leader(p, np.array([0.1, 0.1]), rng)
+    assert world.leader._rng is rng
+    for bad_p, bad_v in (
+        (np.array([1.0, np.nan]), np.zeros(2)),
+        (p, np.array([np.inf, 0.0])),
+        (np.zeros(3), np.zeros(2)),
+        (p, np.zeros((1, 2))),
+    ):
+        with pytest.raises(ValueError, match="finite of shape"):
+            world.leader.resample(bad_p, bad_v, rng)
+    with pytest.raises(ValueError, match="Generator"):
+        world.leader.resample(p, np.zeros(2), 3)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="heading"):
+        world.leader.resample(p, np.zeros(2), rng, heading=math.nan)
+    from trajext_gym.world.leader import Leader
+
+    fresh = Leader(world.config, lambda a, b: True)
+    with pytest.raises(ValueError, match="before reset"):
+        fresh.resample(p, np.zeros(2), rng)

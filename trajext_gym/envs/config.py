@@ -1,63 +1,69 @@
 """Configuration of the leader-following environments: one frozen, validated dataclass.
 
-Every field carries its unit. ``LeaderFollowConfig.from_kwargs(**kw)`` is what
-``gymnasium.make(ID, **kw)`` ends up calling: an unknown key or an out-of-range value raises a
-``ValueError`` that names it, and nothing is applied later (the config is fixed at construction).
+Every field carries its unit and its accepted range. ``LeaderFollowConfig.from_kwargs(**kw)``
+is what ``gymnasium.make(ID, **kw)`` ends up calling: an unknown key, a value of the wrong type,
+NaN, inf or a value out of its range raises a one-line ``ValueError`` naming the field and the
+value, and so do two fields that contradict each other (the message names both); nothing is
+applied later (the config is fixed at construction). The ranges lie well above realistic use and
+bound the work: any accepted config builds its solver in milliseconds and resets its world well
+under a second (see :mod:`trajext_gym.world.config`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
+import numbers
 from dataclasses import dataclass, field, fields
 from typing import Any
 
 from trajext_gym.core.solver import ExtensionSolver
-from trajext_gym.world.config import WorldConfig
+from trajext_gym.world.config import WorldConfig, int_in, real_in, show
 
-__all__ = ["LEVELS", "LeaderFollowConfig", "RewardWeights"]
+__all__ = [
+    "LEVELS",
+    "MAX_LEADER_SUBSTEPS",
+    "MAX_REWARD_WEIGHT",
+    "LeaderFollowConfig",
+    "RewardWeights",
+]
 
 LEVELS: tuple[int, ...] = (0, 1, 2)
 """Obstacle levels: 0 = open arena, 1 = some obstacles, 2 = cluttered."""
+
+MAX_REWARD_WEIGHT = 1e6
+"""Largest accepted reward weight: with every weight <= 1e6 every step reward is finite."""
+
+MAX_LEADER_SUBSTEPS = 1000
+"""Largest accepted ``dt / world.leader_substep``: the leader's substeps per env step."""
 
 _OBJECTIVES = ("min-norm", "min-acceleration", "min-jerk")
 _CONTINUITIES = ("C1", "C2")
 
 
-def _finite(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v
+def _level(name: str, value: Any) -> int:
+    """``value`` as an int of :data:`LEVELS` (an int, not a float, bool or str)."""
+    if (
+        not isinstance(value, numbers.Integral)
+        or isinstance(value, bool)
+        or int(value) not in LEVELS
+    ):
+        raise ValueError(f"{name} must be the int 0, 1 or 2, got {show(value)}")
+    return int(value)
 
 
-def _positive(name: str, value: Any) -> None:
-    if _finite(name, value) <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-
-
-def _non_negative(name: str, value: Any) -> None:
-    if _finite(name, value) < 0.0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-
-
-def _integer(name: str, value: Any, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{name} must be an int, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{name} must be >= {minimum}, got {value!r}")
+def _choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name} must be one of {choices}, got {show(value)}")
 
 
 def _boolean(name: str, value: Any) -> None:
     if not isinstance(value, bool):
-        raise ValueError(f"{name} must be a bool, got {value!r}")
+        raise ValueError(f"{name} must be a bool, got {show(value)}")
 
 
 @dataclass(frozen=True)
 class RewardWeights:
-    """Weights of the named reward terms (all >= 0; penalties are subtracted).
+    """Weights of the named reward terms (all in [0, 1e6]; penalties are subtracted).
 
     The per-step reward is ``alive + tracking*track - rejection*[rejected] - stop*[stopped]
     - smoothness*jump`` where ``track`` and ``jump`` lie in [0, 1]; terminal steps add
@@ -83,7 +89,8 @@ class RewardWeights:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            _non_negative(f"reward.{f.name}", getattr(self, f.name))
+            value = real_in(f"reward.{f.name}", getattr(self, f.name), 0.0, MAX_REWARD_WEIGHT)
+            object.__setattr__(self, f.name, value)
         if self.alive + 1e-12 < self.rejection + self.stop + self.smoothness:
             raise ValueError(
                 "reward.alive must be >= reward.rejection + reward.stop + reward.smoothness "
@@ -101,9 +108,11 @@ class RewardWeights:
                 f"reward must be a RewardWeights or a dict, got {type(value).__name__}"
             )
         names = {f.name for f in fields(cls)}
-        unknown = sorted(set(value) - names)
+        unknown = sorted((k for k in value if k not in names), key=repr)
         if unknown:
-            raise ValueError(f"unknown reward weight(s) {unknown}; known: {sorted(names)}")
+            raise ValueError(
+                f"unknown reward weight(s) {show(unknown, 200)}; known: {sorted(names)}"
+            )
         return cls(**value)
 
 
@@ -118,31 +127,35 @@ class LeaderFollowConfig:
 
     # -- scene (the rest of the scene lives in ``world``) ---------------------------------------
     level: int = 1
-    """Obstacle level: 0 open, 1 some obstacles, 2 cluttered."""
+    """Obstacle level: 0 open, 1 some obstacles, 2 cluttered (an int; not a float or bool)."""
 
     # -- trajectory method -------------------------------------------------------------------
     dt: float = 2.0
-    """Δt: decision period and simulated time of one env step [s]."""
+    """Δt: decision period and simulated time of one env step [s, [0.01, 60]]; a multiple of
+    ``world.leader_substep``, at most 1000 substeps (:data:`MAX_LEADER_SUBSTEPS`)."""
     m: int = 2
-    """Segments last m·Δt; m-1 waypoints are carried over at each extension."""
+    """Segments last m·Δt; m-1 waypoints are carried over at each extension [int, [1, 8]]."""
     n: int = 5
-    """Polynomial degree of a segment."""
+    """Polynomial degree of a segment [int, [1, 15]]; the solver needs n >= m + 2 (C1) or
+    m + 3 (C2), and a large n with a long or very short m·Δt makes its constraint rows numerically
+    dependent (refused, naming dt, n, m, objective and continuity)."""
     objective: str = "min-norm"
     """How the solver fixes free coefficients: 'min-norm' (paper), 'min-acceleration', 'min-jerk'."""
     continuity: str = "C1"
     """Junction continuity: 'C1' (paper: position + velocity) or 'C2' (also acceleration)."""
     v_max: float = 0.4
-    """Speed limit Vmax [m/s]."""
+    """Speed limit Vmax [m/s, (0, 10]]; must exceed ``world.leader_speed_max``."""
     c_max: float = 5.0
-    """Curvature limit Cmax [1/m], checked only where speed > v_curv."""
+    """Curvature limit Cmax [1/m, (0, 1000]], checked only where speed > v_curv."""
     v_curv: float = 0.05
-    """Speed below which curvature is not checked [m/s] (it diverges at every terminal stop)."""
+    """Speed below which curvature is not checked [m/s, [0, v_max)] (it diverges at every
+    terminal stop; v_curv >= v_max would never check it)."""
     omega_max: float | None = 1.0
-    """Turn-rate limit κ·|v| [rad/s]; None disables it."""
+    """Turn-rate limit κ·|v| [rad/s, (0, 1000]]; None disables it."""
 
     # -- action ------------------------------------------------------------------------------
     action_scale: float = 0.8
-    """S: half-width of the action box (waypoint = anchor + R(heading)·S·a) [m]. Calibrated
+    """S: half-width of the action box (waypoint = anchor + R(heading)·S·a) [m, (0, 100]]. Calibrated
     (``benchmarks/bench_env.py --calibrate``) with the defaults: a restart from rest reaches
     0.78 m in any direction, an extension while cruising about 0.6 m ahead and 0.5 m sideways
     of the anchor, so 0.8 m lets the policy also ask for infeasible points."""
@@ -151,19 +164,28 @@ class LeaderFollowConfig:
 
     # -- sensing (lidar rays and range are ``world.lidar_rays`` / ``world.lidar_range``) -------
     sight_range: float = 8.0
-    """The leader is visible when within this distance [m] and in line of sight."""
+    """The leader is visible when within this distance [m, (0, 1000]] and in line of sight;
+    at least ``follow_distance`` and ``world.robot_start_distance`` (the robot starts seeing the
+    leader)."""
 
     # -- task --------------------------------------------------------------------------------
     follow_distance: float = 1.0
-    """Desired robot–leader distance [m]."""
+    """Desired robot–leader distance [m, (0, 100]]; more than ``world.robot_radius +
+    world.leader_radius`` (contact) and less than ``lost_distance``."""
     track_sigma: float = 0.5
-    """Width of the tracking reward exp(-(d - follow_distance)²/(2σ²)) [m]."""
+    """Width of the tracking reward exp(-(d - follow_distance)²/(2σ²)) [m, [0.001, 100]]; at
+    most ``lost_distance - follow_distance`` (else the term hardly varies before the leader is
+    lost)."""
     lost_distance: float = 6.0
-    """The leader is lost when farther than this [m] (terminates)."""
+    """The leader is lost when farther than this [m, (0, 1000]] (terminates); more than
+    ``follow_distance`` and ``world.robot_start_distance``."""
     lost_time: float = 20.0
-    """The leader is lost when out of sight for longer than this [s] (terminates)."""
+    """The leader is lost when out of sight for longer than this [s, (0, 1e6]] (terminates);
+    at least ``dt`` (sight is sampled once per step)."""
     success_tolerance: float = 0.75
-    """`is_success` needs a mean |distance - follow_distance| below this [m] over the episode."""
+    """`is_success` needs a mean |distance - follow_distance| below this [m, (0, 1000]] over the
+    episode; below the largest error a running episode can have, max(follow_distance - contact,
+    lost_distance - follow_distance), else it is always met."""
     collision_check: bool = True
     """Sweep every candidate segment against the obstacles before accepting it (the oracle)."""
     reward: RewardWeights = field(default_factory=RewardWeights)
@@ -173,50 +195,70 @@ class LeaderFollowConfig:
     None = WorldConfig defaults. Its ``level`` always equals ``level`` above."""
 
     def __post_init__(self) -> None:
-        if isinstance(self.level, bool) or self.level not in LEVELS:
-            raise ValueError(f"level must be one of {LEVELS}, got {self.level!r}")
-        for name in (
-            "dt",
-            "v_max",
-            "c_max",
-            "action_scale",
-            "sight_range",
-            "follow_distance",
-            "track_sigma",
-            "lost_distance",
-            "lost_time",
-            "success_tolerance",
-        ):
-            _positive(name, getattr(self, name))
-        _non_negative("v_curv", self.v_curv)
+        def put(name: str, value: Any) -> None:
+            object.__setattr__(self, name, value)  # (the dataclass is frozen)
+
+        def real(name: str, lo: float, hi: float, unit: str, lo_open: bool = False) -> None:
+            put(name, real_in(name, getattr(self, name), lo, hi, unit, lo_open))
+
+        put("level", _level("level", self.level))
+        # the solver's parameters first: the solver is built from them below
+        real("dt", 0.01, 60.0, "s")
+        put("m", int_in("m", self.m, 1, 8))
+        put("n", int_in("n", self.n, 1, 15))
+        _choice("objective", self.objective, _OBJECTIVES)
+        _choice("continuity", self.continuity, _CONTINUITIES)
+        real("v_max", 0.0, 10.0, "m/s", lo_open=True)
+        real("c_max", 0.0, 1000.0, "1/m", lo_open=True)
+        real("v_curv", 0.0, 10.0, "m/s")
         if self.omega_max is not None:
-            _positive("omega_max", self.omega_max)
-        _integer("m", self.m, 1)
-        _integer("n", self.n, 1)
+            real("omega_max", 0.0, 1000.0, "rad/s", lo_open=True)
+        real("action_scale", 0.0, 100.0, "m", lo_open=True)
+        real("sight_range", 0.0, 1000.0, "m", lo_open=True)
+        real("follow_distance", 0.0, 100.0, "m", lo_open=True)
+        real("track_sigma", 0.001, 100.0, "m")
+        real("lost_distance", 0.0, 1000.0, "m", lo_open=True)
+        real("lost_time", 0.0, 1e6, "s", lo_open=True)
+        real("success_tolerance", 0.0, 1000.0, "m", lo_open=True)
         _boolean("stop_action", self.stop_action)
         _boolean("collision_check", self.collision_check)
-        if self.objective not in _OBJECTIVES:
-            raise ValueError(f"objective must be one of {_OBJECTIVES}, got {self.objective!r}")
-        if self.continuity not in _CONTINUITIES:
-            raise ValueError(f"continuity must be one of {_CONTINUITIES}, got {self.continuity!r}")
-        # impossible solver parameters (e.g. n too small for the constraint rows) raise here,
-        # named by the solver; an unstable map (spectral radius >= 1: min-norm with spare
+        # impossible solver parameters (e.g. n too small for the constraint rows, or rows that
+        # are numerically dependent at this time scale) raise here, re-raised naming all the
+        # solver's fields; an unstable map (spectral radius >= 1: min-norm with spare
         # coefficients) would let a long episode's trajectory grow without bound
-        solver = ExtensionSolver(
-            n=self.n, m=self.m, dt=self.dt, objective=self.objective, continuity=self.continuity
+        params = (
+            f"dt={self.dt} s, n={self.n}, m={self.m}, objective={self.objective!r}, "
+            f"continuity={self.continuity!r}"
         )
-        if solver.spectral_radius >= 1.0:
+        try:
+            solver = ExtensionSolver(
+                n=self.n, m=self.m, dt=self.dt, objective=self.objective, continuity=self.continuity
+            )
+            rho = solver.spectral_radius
+        except (ValueError, ArithmeticError) as exc:  # (numpy's LinAlgError is a ValueError)
+            hint = ""
+            if "linearly dependent" in str(exc):
+                hint = (
+                    f"; at this time scale (m*dt = {self.m * self.dt:g} s) the degree-{self.n} "
+                    "constraint rows are numerically dependent: lower n or m, or bring m*dt "
+                    "nearer 1 s"
+                )
+            raise ValueError(f"no extension solver for {params}: {exc}{hint}") from exc
+        if rho >= 1.0:
             raise ValueError(
                 f"objective={self.objective!r} with n={self.n}, m={self.m}, dt={self.dt}, "
                 f"continuity={self.continuity!r} gives an unstable extension map (spectral "
-                f"radius {solver.spectral_radius:.3g} >= 1): use objective='min-acceleration' or "
+                f"radius {rho:.3g} >= 1): use objective='min-acceleration' or "
                 f"'min-jerk', or fewer free coefficients (smaller n)"
             )
         world = self.world
         if world is None:
             world = WorldConfig(level=self.level)
         elif isinstance(world, dict):
-            if "level" in world and world["level"] != self.level:
+            bad_keys = [k for k in world if not isinstance(k, str)]
+            if bad_keys:
+                raise ValueError(f"world keys must be field names (str), got {show(bad_keys)}")
+            if "level" in world and _level("world['level']", world["level"]) != self.level:
                 raise ValueError("world['level'] conflicts with level: set level only at the top")
             world = WorldConfig.from_kwargs(**{**world, "level": self.level})
         elif not isinstance(world, WorldConfig):
@@ -225,17 +267,33 @@ class LeaderFollowConfig:
             raise ValueError(
                 f"world.level ({world.level}) differs from level ({self.level}); set them equal"
             )
-        object.__setattr__(self, "world", world)
+        put("world", world)
+        put("reward", RewardWeights.from_value(self.reward))
+        self._check_fields_agree(world)
+
+    def _check_fields_agree(self, world: WorldConfig) -> None:
+        """Cross-field checks; each message names both fields and their values."""
         ratio = self.dt / world.leader_substep
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
             raise ValueError(
                 f"dt ({self.dt} s) must be a multiple of world.leader_substep "
                 f"({world.leader_substep} s), the leader's time grid"
             )
+        if round(ratio) > MAX_LEADER_SUBSTEPS:
+            raise ValueError(
+                f"dt / world.leader_substep ({self.dt} s / {world.leader_substep} s = "
+                f"{round(ratio)} substeps per step) must be <= {MAX_LEADER_SUBSTEPS}: "
+                "raise leader_substep or lower dt"
+            )
         if world.leader_speed_max >= self.v_max:
             raise ValueError(
                 f"world.leader_speed_max ({world.leader_speed_max} m/s) must be < v_max "
                 f"({self.v_max} m/s), or the robot can never keep up"
+            )
+        if self.v_curv >= self.v_max:
+            raise ValueError(
+                f"v_curv ({self.v_curv} m/s) must be < v_max ({self.v_max} m/s), or the "
+                "curvature limit c_max is never checked"
             )
         contact = world.robot_radius + world.leader_radius
         if self.follow_distance <= contact:
@@ -248,7 +306,42 @@ class LeaderFollowConfig:
                 f"lost_distance ({self.lost_distance} m) must exceed follow_distance "
                 f"({self.follow_distance} m)"
             )
-        object.__setattr__(self, "reward", RewardWeights.from_value(self.reward))
+        start = world.robot_start_distance
+        if self.lost_distance <= start:
+            raise ValueError(
+                f"lost_distance ({self.lost_distance} m) must exceed robot_start_distance "
+                f"({start} m), or the leader is lost at the first step"
+            )
+        if self.sight_range < start:
+            raise ValueError(
+                f"sight_range ({self.sight_range} m) must be >= robot_start_distance ({start} m): "
+                "the robot starts seeing the leader"
+            )
+        if self.sight_range < self.follow_distance:
+            raise ValueError(
+                f"sight_range ({self.sight_range} m) must be >= follow_distance "
+                f"({self.follow_distance} m), or the leader is out of sight where the robot "
+                "should be"
+            )
+        if self.lost_time < self.dt:
+            raise ValueError(
+                f"lost_time ({self.lost_time} s) must be >= dt ({self.dt} s): sight is sampled "
+                "once per step"
+            )
+        spread = self.lost_distance - self.follow_distance
+        if self.track_sigma > spread:
+            raise ValueError(
+                f"track_sigma ({self.track_sigma} m) must be <= lost_distance - follow_distance "
+                f"({self.lost_distance} - {self.follow_distance} = {spread:g} m), or the "
+                "tracking term hardly varies before the leader is lost"
+            )
+        worst = max(self.follow_distance - contact, spread)
+        if self.success_tolerance >= worst:
+            raise ValueError(
+                f"success_tolerance ({self.success_tolerance} m) must be < max(follow_distance - "
+                f"(robot_radius + leader_radius), lost_distance - follow_distance) = {worst:g} m, "
+                "the largest distance error of a running episode, or is_success is always true"
+            )
 
     # -- construction --------------------------------------------------------------------------
     @classmethod
@@ -267,6 +360,8 @@ class LeaderFollowConfig:
         base = kwargs.pop("config", None)
         if base is not None and not isinstance(base, LeaderFollowConfig):
             raise ValueError(f"config must be a LeaderFollowConfig, got {type(base).__name__}")
+        if "level" in kwargs:
+            kwargs["level"] = _level("level", kwargs["level"])
         if base is not None and "level" in kwargs and kwargs["level"] != base.level:
             raise ValueError(
                 f"level={kwargs['level']} (from the env id or the keywords) conflicts with "

@@ -5,8 +5,9 @@ See :class:`LeaderFollowEnv` (its docstring is the documentation).
 
 from __future__ import annotations
 
+import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -23,7 +24,7 @@ from trajext_gym.envs.observation import ObservationCodec
 from trajext_gym.envs.reward import step_reward_terms
 from trajext_gym.world.world import SweepHit, World
 
-__all__ = ["VIOLATION_NAMES", "LeaderFollowEnv", "WaypointBatchCheck", "WaypointCheck"]
+__all__ = ["VIOLATION_NAMES", "EnvState", "LeaderFollowEnv", "WaypointBatchCheck", "WaypointCheck"]
 
 FloatArray = NDArray[np.float64]
 
@@ -109,6 +110,88 @@ class WaypointBatchCheck:
         return tuple(
             n for n, bad in zip(VIOLATION_NAMES, self.violation_mask[i], strict=True) if bad
         )
+
+
+#: the per-episode attributes of LeaderFollowEnv a snapshot covers, besides the world, the
+#: extender and the generator (everything ``reset``/``step`` assign; ``_reset_state`` lists them)
+_EPISODE_ATTRS: tuple[str, ...] = (
+    "_heading",
+    "_prev_action",
+    "_prev_rejected",
+    "_err_sum",
+    "_n_steps",
+    "_last_waypoint",
+    "_last_rejected",
+    "_last_accepted",
+    "_last_failed",
+    "_last_collision",
+    "_lidar",
+    "_pos",
+    "_vel",
+    "_seen_position",
+    "_seen_velocity",
+    "_seen_time",
+    "_visible",
+)
+#: the World attributes holding its pymunk scene, built together at ``World.reset`` (the space
+#: with the walls, the obstacles and the two kinematic bodies; the shape -> obstacle map); they
+#: are copied as a whole, the bodies' positions being re-synced from the leader and the robot
+_SCENE_ATTRS: tuple[str, ...] = (
+    "_space",
+    "_leader_body",
+    "_leader_shape",
+    "_robot_body",
+    "_robot_shape",
+    "_shape_index_map",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class EnvState:
+    """A snapshot of a :class:`LeaderFollowEnv` episode (:meth:`LeaderFollowEnv.get_state`).
+
+    Opaque: restore it with :meth:`LeaderFollowEnv.set_state`, into the same env or any env
+    built with the same config; it pickles. The public fields are for reading only.
+
+    Attributes:
+        config: the config of the env it was taken from (``set_state`` requires an equal one).
+        t: the decision time [s] it was taken at.
+        steps: steps taken since the reset (``TimeLimit`` wrappers count the same steps, but
+            keep their own counter: a restore does not rewind it).
+    """
+
+    config: LeaderFollowConfig
+    t: float
+    steps: int
+    _payload: dict[str, Any] = field(repr=False)
+
+
+def _config_diff(a: LeaderFollowConfig, b: LeaderFollowConfig) -> list[str]:
+    """Dotted names of the config fields that differ (``reward.alive``, ``world.lidar_rays``)."""
+
+    def flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            if isinstance(v, dict):
+                out.update(flat(v, f"{prefix}{k}."))
+            else:
+                out[f"{prefix}{k}"] = v
+        return out
+
+    fa, fb = flat(a.to_dict()), flat(b.to_dict())
+    return sorted(k for k in fa.keys() | fb.keys() if fa.get(k, None) != fb.get(k, None))
+
+
+def _copy_generator(g: np.random.Generator) -> np.random.Generator:
+    """An independent copy of ``g`` (bit generator state and seed sequence), as
+    ``copy.deepcopy(g)`` makes it, in about a quarter of its time."""
+    bg = g.bit_generator
+    seq = bg.seed_seq
+    if not isinstance(seq, np.random.SeedSequence):
+        return copy.deepcopy(g)
+    new = type(bg)(copy.deepcopy(seq))
+    new.state = bg.state
+    return np.random.Generator(new)
 
 
 class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -239,6 +322,18 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     the observation): :attr:`world`, :attr:`extender` (its ``trajectory`` is the driven path),
     :attr:`robot_position`, :attr:`heading`, :attr:`anchor`, :attr:`config`, :attr:`codec`.
 
+    Snapshots (for planning and research, not for training): :meth:`get_state` returns an
+    :class:`EnvState`, a pickle-able opaque object, and :meth:`set_state` restores it, into this
+    env or another one with the same config; the restored env then continues bit for bit as the
+    original did from that point (same observations, rewards, ``info``). It covers everything
+    that determines the future: the world (pymunk space and bodies, obstacles), the leader (its
+    planned legs, pauses, yield bookkeeping), the extender and its trajectory, the observation
+    memory (last seen leader, previous action, ...), the episode's counters and ``np_random``'s
+    bit generator state. Not covered: the wrappers' state (a ``TimeLimit`` keeps counting its
+    steps; :attr:`EnvState.steps` says how many the snapshot's episode had taken), the action
+    and observation spaces' own samplers, and the renderer. Taking a snapshot changes nothing in
+    the env; a snapshot shares nothing mutable with any live env.
+
     ## Version History
 
     * v0: initial version.
@@ -270,6 +365,9 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._renderer: Any = None
         self._no_wps = np.zeros((0, 2))
         self._action_shape = (cfg.action_dim,)
+        # (geometry, pristine copy of the world's pymunk scene) shared by the snapshots of one
+        # scene (see get_state); not episode state
+        self._snapshot_scene: tuple[Any, dict[str, Any]] | None = None
         # per-episode state (set by _reset_state)
         self._prev_action: FloatArray
         self._prev_rejected: bool
@@ -585,6 +683,110 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return WaypointBatchCheck(ok, wps, stop, mask, max_speed, max_curv)
 
     # ------------------------------------------------------------------------------------------
+    # snapshots
+    # ------------------------------------------------------------------------------------------
+    def get_state(self) -> EnvState:
+        """A snapshot of the episode (see "Snapshots" in the class docstring); changes nothing.
+
+        Raises ``gymnasium.error.ResetNeeded`` before the first :meth:`reset`.
+
+        Implementation: one ``copy.deepcopy`` of the world, the extender, the per-episode
+        attributes and ``np_random`` (so the leader's generator, which *is* ``np_random``,
+        stays that one object). Immutable parts are shared instead of copied: the solver, the
+        restrictions, the configs, the compiled obstacle geometry, the obstacles and the
+        trajectory's polynomial segments. The pymunk scene is copied as a whole once per
+        scene (built at reset, it does not change during an episode, except the two kinematic
+        bodies, which the world re-syncs from the leader and the robot before any pymunk
+        query): every snapshot of that scene refers to that one private copy, which no live
+        env ever uses.
+        """
+        ext = self._require()
+        w = self.world
+        wv = vars(w)
+        cache = self._snapshot_scene
+        if cache is None or cache[0] is not wv["_geometry"]:
+            scene = copy.deepcopy({a: wv[a] for a in _SCENE_ATTRS})
+            cache = self._snapshot_scene = (wv["_geometry"], scene)
+        memo = self._shared_memo(self.world, ext)
+        for a in _SCENE_ATTRS:
+            memo[id(wv[a])] = cache[1][a]
+        rng = self._np_random  # (the leader's generator too: the same object)
+        assert rng is not None
+        memo[id(rng)] = _copy_generator(rng)
+        src: dict[str, Any] = {a: getattr(self, a) for a in _EPISODE_ATTRS}
+        src.update(world=w, ext=ext, np_random=self._np_random, np_random_seed=self._np_random_seed)
+        payload = copy.deepcopy(src, memo)
+        vars(payload["world"])["_dirty"] = True  # its bodies are the shared scene copy's
+        return EnvState(self.config, float(ext.t), int(self._n_steps), payload)
+
+    def set_state(self, state: EnvState) -> None:
+        """Restore a snapshot from :meth:`get_state` (of this env or one with an equal config).
+
+        The env then continues exactly as the env the snapshot was taken from did; the
+        snapshot itself is left unchanged (restore it as often as you like). Works on an env
+        that was never reset. :attr:`world` stays the same object (its contents are replaced).
+
+        Raises:
+            ValueError: ``state`` is not an :class:`EnvState`, or it was taken from an env with
+                a different config (the message names the differing fields).
+        """
+        if not isinstance(state, EnvState):
+            raise ValueError(
+                f"set_state needs an EnvState from get_state(), got {type(state).__name__}"
+            )
+        if state.config != self.config:
+            diff = _config_diff(state.config, self.config)
+            raise ValueError(
+                "set_state: the snapshot was taken from an env with a different config; "
+                f"differing fields: {', '.join(diff) if diff else '(none found)'}"
+            )
+        p = state._payload
+        sw = p["world"]
+        swv = vars(sw)
+        w = self.world
+        wv = vars(w)
+        memo = self._shared_memo(sw, p["ext"])
+        # the live world object stays: the leader's clear-path query and the sweep validator
+        # are bound to it; the live env's own solver, restrictions and constants are used
+        memo[id(sw)] = w
+        memo[id(p["ext"].solver)] = self.solver
+        memo[id(p["ext"].restrictions)] = self.restrictions
+        for a in ("config", "_ray_angles", "_ray_units", "_ray_deltas"):
+            memo[id(swv[a])] = wv[a]
+        memo[id(p["np_random"])] = _copy_generator(p["np_random"])
+        reuse = wv["_geometry"] is swv["_geometry"]  # this world holds that scene already
+        if reuse:
+            for a in _SCENE_ATTRS:
+                memo[id(swv[a])] = wv[a]
+        src: dict[str, Any] = {k: v for k, v in p.items() if k != "world"}
+        src["world_vars"] = swv
+        new = copy.deepcopy(src, memo)
+        wv.clear()
+        wv.update(new.pop("world_vars"))
+        wv["_dirty"] = True  # re-sync the pymunk bodies before any pymunk query
+        if not reuse:  # the snapshot's scene copy serves this env's next snapshots
+            self._snapshot_scene = (swv["_geometry"], {a: swv[a] for a in _SCENE_ATTRS})
+        self._ext = new.pop("ext")
+        self._np_random = new.pop("np_random")
+        self._np_random_seed = new.pop("np_random_seed")
+        for a in _EPISODE_ATTRS:
+            setattr(self, a, new[a])
+
+    @staticmethod
+    def _shared_memo(world: World, ext: TrajectoryExtender) -> dict[int, Any]:
+        """A ``deepcopy`` memo mapping the immutable objects of an episode to themselves."""
+        wv = vars(world)
+        shared: list[Any] = [
+            ext.solver,
+            ext.restrictions,
+            world.config,
+            wv["_geometry"],
+            *wv["_obstacles"],
+            *ext.trajectory.segments,
+        ]
+        return {id(x): x for x in shared}
+
+    # ------------------------------------------------------------------------------------------
     # internals
     # ------------------------------------------------------------------------------------------
     def _reset_state(self) -> None:
@@ -611,22 +813,77 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return self._ext
 
     def _clip_values(self, action: ArrayLike) -> list[float]:
-        """The action as floats clipped to [-1, 1]; ``ValueError`` for a bad shape or NaN/inf."""
+        """The action as floats clipped to [-1, 1].
+
+        Accepted: a real-valued numeric array of shape ``(action_dim,)`` — float or integer
+        ndarrays, lists and tuples of real numbers (numpy scalars included). Anything else
+        raises a one-line ``ValueError`` naming the problem, before any state changes: a wrong
+        shape or a ragged sequence, NaN/inf, and values that are not real numbers — booleans
+        (a mask, not a coordinate: refused rather than read as 0/1), complex numbers (even
+        with a zero imaginary part), strings and bytes (even numeric ones such as ``"0.5"``),
+        dicts, sets, None and other objects. float32/float64 ndarrays of the right shape take
+        a fast path (no conversion).
+        """
         shape = self._action_shape
         if type(action) is np.ndarray and action.dtype.char in "fd" and action.shape == shape:
             vals: list[float] = action.tolist()  # float32/64 -> the same floats as via float64
         else:
-            arr = np.asarray(action, dtype=np.float64)
-            if arr.shape != shape:
-                raise ValueError(f"action must have shape ({shape[0]},), got {arr.shape}")
-            vals = arr.tolist()
+            vals = self._action_floats(action, shape)
         for i, x in enumerate(vals):  # one comparison per in-range value (NaN fails it too)
             if not -1.0 <= x <= 1.0:
                 if not math.isfinite(x):
-                    bad = np.asarray(action, dtype=np.float64).tolist()
+                    bad = self._action_floats(action, shape)
                     raise ValueError(f"action must be finite, got {bad}")
                 vals[i] = -1.0 if x < -1.0 else 1.0
         return vals
+
+    @staticmethod
+    def _action_floats(action: Any, shape: tuple[int, ...]) -> list[float]:
+        """:meth:`_clip_values`' checks of anything but a float ndarray of the right shape: the
+        values as Python floats (unclipped, maybe NaN/inf), or a one-line ``ValueError``."""
+        if type(action) is np.ndarray:
+            arr = action
+        else:
+            if type(action) is list or type(action) is tuple:
+                if len(action) == shape[0] and all(type(x) is float for x in action):
+                    return list(action)  # (a list or tuple of floats: nothing to convert)
+                for x in action:  # numpy would read a bool among numbers as 0/1
+                    if isinstance(x, (bool, np.bool_)) or (
+                        isinstance(x, np.ndarray) and x.dtype.kind == "b"
+                    ):
+                        raise LeaderFollowEnv._bad_action(
+                            shape, f"a bool in {type(action).__name__}"
+                        )
+            elif action is None or isinstance(
+                action, (str, bytes, bytearray, dict, set, frozenset)
+            ):
+                raise LeaderFollowEnv._bad_action(shape, type(action).__name__)
+            try:
+                arr = np.asarray(action)
+            except Exception as exc:  # ragged sequences, a failing __array__, ...
+                why = " ".join(str(exc).split())[:160]
+                raise LeaderFollowEnv._bad_action(
+                    shape, f"{type(action).__name__} ({why})"
+                ) from exc
+        kind = arr.dtype.kind
+        if kind not in "fiu":
+            refused = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes"}
+            what = refused.get(kind, "objects" if kind == "O" else f"dtype {arr.dtype}")
+            raise LeaderFollowEnv._bad_action(
+                shape, f"{what} ({type(action).__name__} of dtype {arr.dtype})"
+            )
+        if arr.shape != shape:
+            raise ValueError(f"action must have shape ({shape[0]},), got {arr.shape}")
+        # float32/64 -> the same floats as via float64; ints and other floats converted first
+        vals: list[float] = (arr if arr.dtype.char in "fd" else arr.astype(np.float64)).tolist()
+        return vals
+
+    @staticmethod
+    def _bad_action(shape: tuple[int, ...], got: str) -> ValueError:
+        """The one-line error for an action that is not a real-valued numeric array."""
+        return ValueError(
+            f"action must be a real-valued numeric array of shape ({shape[0]},), got {got}"
+        )
 
     def _clip_action(self, action: ArrayLike) -> FloatArray:
         return np.array(self._clip_values(action))

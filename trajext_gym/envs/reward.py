@@ -3,7 +3,8 @@
 Every step reports all terms (weighted, signed) in ``info["rewards"]``; the step reward is their
 sum. With the validated weights (:class:`~trajext_gym.envs.config.RewardWeights`) every
 non-terminal step earns >= 0 and a terminal failure only subtracts, so carrying on is never worse
-than crashing or losing the leader.
+than crashing or losing the leader. Every weight is at most 1e6 and every unweighted term lies in
+[0, 1], so every term and the step reward are finite (|reward| <= 3e6).
 """
 
 from __future__ import annotations

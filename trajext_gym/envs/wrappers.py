@@ -171,6 +171,10 @@ class DiscreteWaypoints(
         """Index of NONE (0), or None with ``include_none=False``."""
         return 0 if self.include_none else None
 
+    def observe(self, obs: NDArray[np.floating]) -> None:
+        """Set the grid for the decision at observation ``obs``: nothing to do for this fixed
+        grid (subclasses whose candidates depend on the observation override it)."""
+
     def action(self, action: Any) -> NDArray[np.float32]:
         """The env action of discrete index ``action`` (an int, or an integer 0-d/size-1 array).
 
@@ -189,15 +193,19 @@ class DiscreteWaypoints(
     def step(
         self, action: Any
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
-        self._mask = None
         inner: Any = self.env  # (gymnasium types Wrapper.env with the wrapper's action type)
-        return inner.step(self.action(action))
+        result = inner.step(self.action(action))
+        self._mask = None
+        self.observe(result[0])
+        return result
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         self._mask = None
-        return self.env.reset(seed=seed, options=options)
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.observe(obs)
+        return obs, info
 
     def action_masks(self) -> NDArray[np.bool_]:
         """``(n,)`` bool: True where the candidate would be accepted now (see the class docstring).

@@ -34,11 +34,17 @@ Without robot positions nothing of this runs (bit for bit the plan-only walk).
 
 Randomness: the generator given to :meth:`Leader.reset` is stored and used for every later leg;
 :meth:`Leader.advance` accepts another generator, which then replaces the stored one.
+
+Planning: :meth:`Leader.resample` redraws everything an observer cannot see (the rest of the
+current leg, what follows it, pause and yield timers, the generator) from an observed position
+and velocity. ``copy.deepcopy`` of a leader (environment snapshots) is exact and shares only
+constants (:meth:`Leader.__deepcopy__`).
 """
 
 from __future__ import annotations
 
 import bisect
+import copy
 import math
 from collections import deque
 from collections.abc import Callable
@@ -70,6 +76,36 @@ _AWAY_TRIES = 16
 _EPS_T = 1e-9  # [s] time tolerance when matching leg boundaries
 _NO_ROBOT = np.zeros((0, 2))  # the kernels' "no robot path"
 _NO_ROBOT.setflags(write=False)
+_RESAMPLE_HALVINGS = 6  # resample: the current leg's rest is halved this often until clear
+# Leader attributes set once in __init__ from the config and never changed: shared by copies
+_CONSTANT_ATTRS = frozenset(
+    {
+        "config",
+        "radius",
+        "_cum_models",
+        "_sub",
+        "yield_reach",
+        "_reach2",
+        "_walk_tries",
+        "_reverse_tries",
+        "_away_tries",
+        "_wall_lo",
+        "_wall_x",
+        "_wall_y",
+    }
+)
+# Leader attributes that are lists of immutable items (floats, strings, tuples of floats)
+_FLAT_LISTS = frozenset(
+    {
+        "_legs_t0",
+        "_legs_t1",
+        "_legs_p0",
+        "_legs_v",
+        "_legs_kind",
+        "_legs_model",
+        "_legs_heading",
+    }
+)
 
 
 class Leader:
@@ -181,6 +217,126 @@ class Leader:
         self._history.append(np.array(position, dtype=np.float64).reshape(1, 2))
         self._update_state()
 
+    def __deepcopy__(self, memo: dict[int, Any]) -> Leader:
+        """An exact copy (``copy.deepcopy``): it walks on exactly as this leader would.
+
+        The generic deep copy, made faster (environment snapshots copy the leader at every
+        restore): the constants set in ``__init__`` are shared, the leg lists (immutable items)
+        and the position history are copied flat, the cache of substep grids (read-only arrays)
+        is shared per grid; everything else (the generator, the clear-path query bound to the
+        world, the leg rows) goes through ``copy.deepcopy`` with ``memo``, so objects shared
+        with the caller (the world, a generator) stay shared in the copy.
+        """
+        new = Leader.__new__(Leader)
+        memo[id(self)] = new
+        nv = vars(new)
+        for k, v in vars(self).items():
+            if k in _CONSTANT_ATTRS:
+                nv[k] = v
+            elif k in _FLAT_LISTS:
+                nv[k] = v.copy()
+            elif k == "_history":
+                nv[k] = deque([a.copy() for a in v], maxlen=v.maxlen)
+            elif k == "_grid_cache":
+                nv[k] = dict(v)
+            else:
+                nv[k] = copy.deepcopy(v, memo)
+        return new
+
+    def resample(
+        self,
+        position: ArrayLike,
+        velocity: ArrayLike,
+        rng: np.random.Generator,
+        heading: float | None = None,
+    ) -> None:
+        """Redraw the leader's hidden state from what an observer sees: position and velocity.
+
+        For planning under uncertainty (the ``planner`` designator samples futures of the
+        leader with it). The time stays; the leader is put at ``position`` [m] moving with
+        ``velocity`` [m/s], and what an observer cannot see is drawn afresh from ``rng``,
+        which is stored for every later leg (as at :meth:`reset`):
+
+        - moving (``|velocity| > 0``): it walks on with ``velocity`` for ``u·L`` m (``u``
+          uniform in [0, 1), ``L`` a fresh ``leader_leg_length`` draw: the unseen rest of the
+          current leg), halved up to 6 times until the leg is clear (else it stands one
+          substep); the pattern it belongs to gets a fresh motion model (``leader_model_probs``;
+          with ``leader_mix="per_episode"`` the episode's model is redrawn too): a pause
+          follows for ``stop_and_go``, a leg walked back for ``reversal``;
+        - standing: it pauses for ``u·P`` s (``P`` a fresh ``leader_pause`` draw; at least one
+          substep), then walks on turning from ``heading`` [rad] (default: a uniform draw).
+
+        Not waiting for the robot (the yield timer restarts); the legs after these are planned
+        as usual; :meth:`position_at` answers the current time only. Draws, in order: the
+        episode's model (per-episode mix), the pattern's model (per-leg mix), ``u`` and the
+        length or duration, the heading (standing, ``heading=None``), then the legs' own.
+
+        Raises:
+            ValueError: before :meth:`reset`; a position or velocity not finite of shape
+                ``(2,)``; ``rng`` not a ``numpy.random.Generator``; a non-finite heading.
+        """
+        if self._rng is None:
+            raise ValueError("Leader.resample called before reset")
+        p = np.asarray(position, dtype=np.float64)
+        v = np.asarray(velocity, dtype=np.float64)
+        for name, a in (("position", p), ("velocity", v)):
+            if a.shape != (2,) or not all_finite(a.reshape(1, 2)):
+                raise ValueError(f"resample {name} must be finite of shape (2,), got {a!r}")
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        if heading is not None and not math.isfinite(heading):
+            raise ValueError(f"heading must be finite, got {heading}")
+        cfg = self.config
+        px, py = p.tolist()
+        vx, vy = v.tolist()
+        speed = math.hypot(vx, vy)
+        self._rng = rng
+        for lst in self._leg_lists():
+            lst.clear()
+        self._m = 0
+        self._cur = 0
+        self._geo_t0_stale = False
+        self._window_start = self.time
+        self._end_pos = (px, py)
+        self._end_t = self.time
+        self._last_move = None
+        self._waited = 0.0
+        self._yielding = False
+        if cfg.leader_mix == "per_episode":
+            self._episode_model = self._draw_model(rng)
+            model = self._episode_model
+        else:
+            model = self._draw_model(rng)
+        u, w = rng.random(2).tolist()
+        if speed > 0.0:
+            lo, hi = cfg.leader_leg_length
+            length = u * (lo + (hi - lo) * w)
+            h = math.atan2(vy, vx)
+            self._heading = h
+            clear = False
+            for _ in range(_RESAMPLE_HALVINGS + 1):
+                if length > 1e-6 and self._try_leg(h, length, speed, WALK, model):
+                    clear = True
+                    break
+                length *= 0.5
+            if not clear:
+                self._add_leg(self._sub, (0.0, 0.0), PAUSE, model)
+            elif model == "stop_and_go":
+                plo, phi = cfg.leader_pause
+                self._add_leg(plo + (phi - plo) * float(rng.random()), (0.0, 0.0), PAUSE, model)
+            elif model == "reversal":
+                self._reverse_leg(rng, model)
+        else:
+            plo, phi = cfg.leader_pause
+            pause = max(self._sub, u * (plo + (phi - plo) * w))
+            self._heading = (
+                float(heading) if heading is not None else 2.0 * math.pi * float(rng.random())
+            )
+            self._add_leg(pause, (0.0, 0.0), PAUSE, model)
+        self._ensure_planned(self.time + 1e-9)
+        self._history.append(np.array([[px, py]]))
+        self._update_state()
+
     # -- properties --------------------------------------------------------------------------
     @property
     def heading(self) -> float:
@@ -256,6 +412,7 @@ class Leader:
         grid = self._grid_cache.get(n)
         if grid is None:
             grid = sub * np.arange(1, n + 1, dtype=np.float64)
+            grid.setflags(write=False)  # shared by copies (__deepcopy__)
             self._grid_cache[n] = grid
         times = grid + self.time
         times[-1] = self.time + n * sub

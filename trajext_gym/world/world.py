@@ -175,7 +175,11 @@ class World:
         self._space = space
         self._geometry = geometry
         self._obstacles = obstacles
-        self._shape_index_map = {id(sh): i - 4 if i >= 4 else ARENA for i, sh in enumerate(shapes)}
+        # keyed by the shape objects (identity hash), not id(): a deep copy or a pickle of the
+        # world maps its copied shapes consistently (LeaderFollowEnv.get_state)
+        self._shape_index_map: dict[pymunk.Shape, int] = {
+            sh: i - 4 if i >= 4 else ARENA for i, sh in enumerate(shapes)
+        }
         self._leader_body, self._leader_shape = leader_body, leader_shape
         self._robot_body, self._robot_shape = robot_body, robot_shape
         self._robot_position = robot_pos.copy()
@@ -343,6 +347,18 @@ class World:
         out = self.leader.advance(duration, rng, robot_path=robot_path)
         self._dirty = True
         return out
+
+    def resample_leader(
+        self,
+        position: ArrayLike,
+        velocity: ArrayLike,
+        rng: np.random.Generator,
+        heading: float | None = None,
+    ) -> None:
+        """Redraw the leader's hidden state from an observed ``position`` [m] and ``velocity``
+        [m/s], with ``rng`` for all its later draws (:meth:`Leader.resample`; for planning)."""
+        self.leader.resample(position, velocity, rng, heading)
+        self._dirty = True
 
     def leader_distance(self, position: ArrayLike | None = None) -> float:
         """Centre-to-centre distance [m] from ``position`` (default the robot) to the leader now."""
@@ -590,7 +606,7 @@ class World:
         return None
 
     def _shape_index(self, shape: pymunk.Shape) -> int:
-        return self._shape_index_map.get(id(shape), ARENA)
+        return self._shape_index_map.get(shape, ARENA)
 
     def sweep_batch(
         self, coeffs: ArrayLike, t0: float, duration: float, radius: float | None = None
