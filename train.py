@@ -97,7 +97,14 @@ class TrainArgs:
     """Command-line arguments of ``train.py`` (one typed object; help per field)."""
 
     env: str = field(default="TrajExt/LeaderFollow-v0", metadata={"help": "registered env id"})
-    algo: str = field(default="ppo", metadata={"help": "algorithm", "choices": list(ALGOS)})
+    algo: str | None = field(
+        default=None,
+        metadata={
+            "help": "algorithm (default: the preset name's prefix, e.g. maskable_ppo_x -> "
+            "maskable_ppo, else ppo)",
+            "choices": list(ALGOS),
+        },
+    )
     timesteps: int | None = field(
         default=None, metadata={"help": "total env steps (default: the preset's n_timesteps)"}
     )
@@ -158,6 +165,10 @@ class TrainArgs:
             raise ValueError("--resume and --overwrite exclude each other")
         if self.name is not None and not self.name.replace("_", "").replace("-", "").isalnum():
             raise ValueError(f"--name must be letters, digits, '_' or '-', got {self.name!r}")
+        if self.algo is None:
+            stem = Path(self.hyperparams).stem if self.hyperparams else "ppo"
+            prefixes = [a for a in ALGOS if stem == a or stem.startswith(a + "_")]
+            self.algo = max(prefixes, key=len) if prefixes else "ppo"
         if self.hyperparams is None:
             self.hyperparams = self.algo
 
@@ -806,10 +817,10 @@ def _pretrain(model: Any, args: TrainArgs, hp: dict[str, Any], out: Path) -> Non
     env = gym.make(args.env, **dict(hp["env_kwargs"]))
     wrapper = None
     if hp.get("discrete"):
-        from trajext_gym.envs.wrappers import DiscreteWaypoints
+        from agents.learned import discrete_wrapper
 
         discrete = dict(hp["discrete"])
-        wrapper = lambda e: DiscreteWaypoints(e, **discrete)  # noqa: E731
+        wrapper = lambda e: discrete_wrapper(e, **discrete)  # noqa: E731
     demonstrator = make_designator(str(spec.get("demonstrator", "pursuit")), env)
     demos = collect_demonstrations(
         env,
