@@ -70,7 +70,9 @@ EXTRA_KEYS = frozenset(
     }
 )
 NORMALIZE_KEYS = frozenset({"norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"})
-PRETRAIN_KEYS = frozenset({"demonstrator", "episodes", "epochs", "batch_size", "learning_rate"})
+PRETRAIN_KEYS = frozenset(
+    {"method", "demonstrator", "episodes", "iterations", "epochs", "batch_size", "learning_rate"}
+)
 MERGED_KEYS = ("env_kwargs", "policy_kwargs", "normalize")
 _RESERVED = frozenset(
     {"self", "policy", "env", "tensorboard_log", "verbose", "seed", "device", "_init_setup_model"}
@@ -364,10 +366,19 @@ def _check_extras(path: Path, hp: dict[str, Any], algo: str) -> None:
             )
         if residual:
             raise ValueError(f"{path}: pretrain clones a designator; a residual starts as one")
-        for key in ("episodes", "epochs", "batch_size"):
+        if pretrain.get("method", "bc") not in ("bc", "dagger"):
+            raise ValueError(
+                f"{path}: pretrain.method must be bc or dagger, got {pretrain['method']!r}"
+            )
+        for key in ("episodes", "iterations", "epochs", "batch_size"):
             value = pretrain.get(key, 1)
             if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
                 raise ValueError(f"{path}: pretrain.{key} must be an int > 0, got {value!r}")
+        rounds = pretrain.get("iterations", 1) if pretrain.get("method") == "dagger" else 1
+        if rounds * pretrain.get("episodes", 50) > 1000:
+            raise ValueError(
+                f"{path}: pretrain plays iterations x episodes <= 1000 episodes (its seed block)"
+            )
 
 
 def _wrapper(hp: dict[str, Any]) -> dict[str, Any]:
@@ -804,14 +815,15 @@ def train(args: TrainArgs) -> dict[str, Any]:
 
 
 def _pretrain(model: Any, args: TrainArgs, hp: dict[str, Any], out: Path) -> None:
-    """Behaviour-cloning warm start (``pretrain`` preset block): demonstrations of a designator
-    on seeds ``PRETRAIN_SEED_BASE + seed·10^3 + i``, supervised fit of the policy and its critic
-    (``agents.imitation``); the loss history goes to ``OUT/pretrain.json``."""
+    """Imitation warm start (``pretrain`` preset block, ``agents.imitation``): behaviour cloning
+    of a designator's episodes (``method: bc``) or DAgger with it as the expert (``method:
+    dagger``, ``iterations`` rounds), on seeds ``PRETRAIN_SEED_BASE + seed·10^3 + i``; policy and
+    critic are fitted, the history goes to ``OUT/pretrain.json``."""
     import gymnasium as gym
 
     from agents import make_designator
     from agents.cli import PRETRAIN_SEED_BASE
-    from agents.imitation import collect_demonstrations, pretrain
+    from agents.imitation import collect_demonstrations, dagger, pretrain
 
     spec = dict(hp["pretrain"])
     env = gym.make(args.env, **dict(hp["env_kwargs"]))
@@ -821,25 +833,31 @@ def _pretrain(model: Any, args: TrainArgs, hp: dict[str, Any], out: Path) -> Non
 
         discrete = dict(hp["discrete"])
         wrapper = lambda e: discrete_wrapper(e, **discrete)  # noqa: E731
-    demonstrator = make_designator(str(spec.get("demonstrator", "pursuit")), env)
-    demos = collect_demonstrations(
-        env,
-        demonstrator,
-        int(spec.get("episodes", 50)),
-        PRETRAIN_SEED_BASE + args.seed * 10**3,
-        wrapper=wrapper,
-    )
+    expert = make_designator(str(spec.get("demonstrator", "pursuit")), env)
+    seed0 = PRETRAIN_SEED_BASE + args.seed * 10**3
+    fit = {
+        "epochs": int(spec.get("epochs", 50)),
+        "batch_size": int(spec.get("batch_size", 256)),
+        "lr": float(spec.get("learning_rate", 1e-3)),
+        "seed": args.seed,
+    }
+    episodes = int(spec.get("episodes", 50))
+    if spec.get("method", "bc") == "dagger":
+        iterations = int(spec.get("iterations", 5))
+        record = dagger(
+            model, env, expert, iterations=iterations, episodes=episodes, seed0=seed0,
+            wrapper=wrapper, **fit,
+        )  # fmt: skip
+    else:
+        demos = collect_demonstrations(env, expert, episodes, seed0, wrapper=wrapper)
+        record = {"steps": demos.n_steps, "history": pretrain(model, demos, **fit)}
     env.close()
-    history = pretrain(
-        model,
-        demos,
-        epochs=int(spec.get("epochs", 50)),
-        batch_size=int(spec.get("batch_size", 256)),
-        lr=float(spec.get("learning_rate", 1e-3)),
-        seed=args.seed,
-    )
-    record = {"demonstrator": spec.get("demonstrator", "pursuit"), "steps": demos.n_steps}
-    (out / "pretrain.json").write_text(json.dumps({**record, "history": history}, default=float))
+    record = {
+        "method": spec.get("method", "bc"),
+        "demonstrator": spec.get("demonstrator", "pursuit"),
+        **record,
+    }
+    (out / "pretrain.json").write_text(json.dumps(record, default=float))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

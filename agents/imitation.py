@@ -41,6 +41,8 @@ from stable_baselines3.common.vec_env import VecNormalize, unwrap_vec_normalize
 __all__ = [
     "Demonstrations",
     "collect_demonstrations",
+    "concatenate",
+    "dagger",
     "find_discrete_wrapper",
     "imitation_error",
     "pretrain",
@@ -202,6 +204,9 @@ def collect_demonstrations(
     seed0: int,
     *,
     wrapper: Callable[[gym.Env], gym.Env] | None = None,
+    actor: Callable[[NDArray[np.float32], NDArray[np.bool_] | None], Any] | None = None,
+    beta: float = 1.0,
+    rng_seed: int = 0,
 ) -> Demonstrations:
     """Play ``episodes`` episodes (reset seeds ``seed0 + i``) with ``designator`` and record them.
 
@@ -221,11 +226,19 @@ def collect_demonstrations(
     (:meth:`~trajext_gym.envs.wrappers.DiscreteWaypoints.to_discrete`, the mask is not
     consulted) and executed; the step's action mask is recorded too.
 
+    DAgger data (:func:`dagger`): with an ``actor`` (``actor(obs, mask) -> executed action``,
+    e.g. the policy being trained), each step executes the designator's action with probability
+    ``beta`` and the actor's otherwise (draws from ``default_rng(rng_seed)``); the designator's
+    action is recorded as the label either way, so the labels cover the states the actor visits.
+
     Raises:
-        ValueError: ``episodes < 1``.
+        ValueError: ``episodes < 1`` or ``beta`` outside [0, 1].
     """
     if not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+    if not 0.0 <= beta <= 1.0:
+        raise ValueError(f"beta must be in [0, 1], got {beta!r}")
+    mix = np.random.default_rng(rng_seed)
     if wrapper is not None:
         env = wrapper(env)
     grid = find_discrete_wrapper(env)
@@ -244,12 +257,15 @@ def collect_demonstrations(
         while True:
             a = np.asarray(designator(obs, inner), dtype=np.float32)
             obs_l.append(np.asarray(obs, dtype=np.float32))
+            mask = None
             if grid is not None:
-                mask_l.append(grid.action_masks())
-                executed: Any = grid.to_discrete(a)
+                mask = grid.action_masks()
+                mask_l.append(mask)
+                label: Any = grid.to_discrete(a)
             else:
-                executed = a
-            act_l.append(executed)
+                label = a
+            act_l.append(label)
+            executed = label if actor is None or mix.random() < beta else actor(obs, mask)
             starts.append(steps == 0)
             obs, reward, term, trunc, _ = env.step(executed)
             rew_l.append(float(reward))
@@ -549,6 +565,107 @@ def pretrain(
         heads.policy.set_training_mode(False)
     heads.finish()
     return history
+
+
+def policy_actor(
+    model: BaseAlgorithm,
+) -> Callable[[NDArray[np.float32], NDArray[np.bool_] | None], Any]:
+    """``actor(obs, mask)``: the model's deterministic action for one raw observation (through
+    its ``VecNormalize``, statistics frozen; under ``mask`` for a maskable policy)."""
+    vn = _vecnormalize(model)
+    maskable = _is_maskable(model.policy)
+
+    def act(obs: NDArray[np.float32], mask: NDArray[np.bool_] | None) -> Any:
+        x = np.asarray(obs, dtype=np.float32)[None, :]
+        if vn is not None:
+            x = np.asarray(vn.normalize_obs(x), dtype=np.float32)
+        kwargs = {"action_masks": mask[None, :]} if maskable and mask is not None else {}
+        action, _ = model.predict(x, deterministic=True, **kwargs)
+        a = np.asarray(action)
+        return int(a.reshape(-1)[0]) if a.dtype.kind in "iu" else a.reshape(-1)
+
+    return act
+
+
+def dagger(
+    model: BaseAlgorithm,
+    env: gym.Env,
+    expert: Any,
+    *,
+    iterations: int,
+    episodes: int,
+    seed0: int,
+    epochs: int = 20,
+    batch_size: int = 256,
+    lr: float = 1e-3,
+    seed: int = 0,
+    beta_decay: float = 0.5,
+    wrapper: Callable[[gym.Env], gym.Env] | None = None,
+) -> dict[str, Any]:
+    """DAgger (Ross, Gordon & Bagnell 2011): imitation that covers the policy's own states.
+
+    Iteration 0 plays the expert (``beta = 1``: plain behaviour cloning); iteration ``k`` plays
+    the expert with probability ``beta_decay**k`` and the current policy otherwise, the expert
+    labelling every visited observation; after each iteration the policy is refit
+    (:func:`pretrain`, warm) on everything gathered so far. Episode ``i`` of iteration ``k`` is
+    reset with ``seed0 + k·episodes + i``.
+
+    Returns:
+        ``{"iterations": [{"beta", "steps", "expert_return"/"mixture_return", "fit"}...]}``.
+    """
+    if not isinstance(iterations, int) or iterations < 1:
+        raise ValueError(f"iterations must be an int >= 1, got {iterations!r}")
+    if wrapper is not None:
+        env = wrapper(env)
+    vn = _vecnormalize(model)
+    actor = policy_actor(model)
+    gathered: list[Demonstrations] = []
+    log: list[dict[str, Any]] = []
+    for k in range(iterations):
+        beta = float(beta_decay**k)
+        new = collect_demonstrations(
+            env,
+            expert,
+            episodes,
+            seed0 + k * episodes,
+            actor=actor if k > 0 else None,
+            beta=beta,
+            rng_seed=seed + k,
+        )
+        if vn is not None and vn.training:
+            _update_normalizer(vn, new)
+        gathered.append(new)
+        data = concatenate(gathered)
+        history = pretrain(
+            model, data, epochs=epochs, batch_size=batch_size, lr=lr, seed=seed + k,
+            update_normalizer=False,
+        )  # fmt: skip
+        fit_name = "accuracy" if "accuracy" in history else "action_mae"
+        log.append(
+            {
+                "beta": beta,
+                "steps": int(data.n_steps),
+                "mean_return": float(np.mean(new.returns)),
+                fit_name: float(history[fit_name][-1]),
+            }
+        )
+    return {"iterations": log}
+
+
+def concatenate(parts: list[Demonstrations]) -> Demonstrations:
+    """One :class:`Demonstrations` holding ``parts`` in order."""
+    masks = [p.action_masks for p in parts]
+    return Demonstrations(
+        obs=np.concatenate([p.obs for p in parts]),
+        actions=np.concatenate([p.actions for p in parts]),
+        rewards=np.concatenate([p.rewards for p in parts]),
+        episode_starts=np.concatenate([p.episode_starts for p in parts]),
+        returns=np.concatenate([p.returns for p in parts]),
+        lengths=np.concatenate([p.lengths for p in parts]),
+        seeds=np.concatenate([p.seeds for p in parts]),
+        terminated=np.concatenate([p.terminated for p in parts]),
+        action_masks=None if any(m is None for m in masks) else np.concatenate(masks),  # type: ignore[arg-type]
+    )
 
 
 def imitation_error(model: BaseAlgorithm, demos: Demonstrations) -> dict[str, float]:

@@ -295,3 +295,28 @@ def test_pretrain_rejects_mismatches(demos: Demonstrations, discrete_demos: Demo
         pretrain(model, demos, epochs=1, lr=0.0)
     with pytest.raises(ValueError, match="action_loss"):
         pretrain(model, demos, epochs=1, action_loss="l1")  # type: ignore[arg-type]
+
+
+def test_dagger_labels_the_policys_own_states_and_fits_them() -> None:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from agents.imitation import collect_demonstrations, dagger, imitation_error
+
+    env = gym.make("TrajExt/LeaderFollow-v0", max_episode_steps=25)
+    expert = make_designator("pursuit", env)
+    model = PPO(
+        "MlpPolicy",
+        make_vec_env("TrajExt/LeaderFollow-v0", n_envs=1, seed=0),
+        seed=0,
+        device="cpu",
+        policy_kwargs={"net_arch": [32, 32]},
+    )
+    held_out = collect_demonstrations(env, expert, 2, 9_000)
+    before = imitation_error(model, held_out)["action_mae"]
+    log = dagger(model, env, expert, iterations=3, episodes=2, seed0=8_000, epochs=30, seed=0)
+    betas = [it["beta"] for it in log["iterations"]]
+    assert betas == [1.0, 0.5, 0.25]
+    steps = [it["steps"] for it in log["iterations"]]
+    assert steps[0] < steps[1] < steps[2]  # the data set aggregates
+    assert imitation_error(model, held_out)["action_mae"] < 0.6 * before
