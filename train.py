@@ -51,7 +51,7 @@ import yaml
 from agents.cli import EVAL_CALLBACK_SEED_BASE, check_env_id, parse_args, run_main
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "agents" / "hyperparams"
-ALGOS = ("ppo", "sac", "maskable_ppo")
+ALGOS = ("ppo", "sac", "maskable_ppo", "fitted_q")
 
 EXTRA_KEYS = frozenset(
     {
@@ -67,8 +67,12 @@ EXTRA_KEYS = frozenset(
         "discrete",
         "rejection_penalty",
         "pretrain",
+        "collect",
+        "fit",
     }
 )
+COLLECT_KEYS = frozenset({"horizon", "gamma", "oracle_mix"})
+FIT_KEYS = frozenset({"epochs", "batch_size", "learning_rate", "weight_decay"})
 NORMALIZE_KEYS = frozenset({"norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"})
 PRETRAIN_KEYS = frozenset(
     {"method", "demonstrator", "episodes", "iterations", "epochs", "batch_size", "learning_rate"}
@@ -197,7 +201,11 @@ def algo_defaults(algo: str) -> dict[str, Any]:
     from agents.learned import algorithm_class
 
     params = inspect.signature(algorithm_class(algo).__init__).parameters
-    return {k: p.default for k, p in params.items() if k not in _RESERVED}
+    return {
+        k: p.default
+        for k, p in params.items()
+        if k not in _RESERVED and p.default is not inspect.Parameter.empty
+    }
 
 
 def _is_number(value: Any) -> bool:
@@ -353,8 +361,21 @@ def _check_extras(path: Path, hp: dict[str, Any], algo: str) -> None:
         raise ValueError(
             f"{path}: maskable_ppo needs a 'discrete' block (the masked waypoint grid)"
         )
-    if algo != "maskable_ppo" and discrete:
+    if algo == "fitted_q" and not (isinstance(discrete, dict) and "base" in discrete):
+        raise ValueError(f"{path}: fitted_q needs a 'discrete' block with a 'base' designator")
+    if algo not in ("maskable_ppo", "fitted_q") and discrete:
         raise ValueError(f"{path}: 'discrete' needs --algo maskable_ppo (the mask), not {algo}")
+    for block, known in (("collect", COLLECT_KEYS), ("fit", FIT_KEYS)):
+        value = hp.get(block)
+        if value is None:
+            continue
+        if algo != "fitted_q":
+            raise ValueError(f"{path}: '{block}' is a fitted_q block, not for {algo}")
+        if not isinstance(value, dict) or set(value) - known:
+            raise ValueError(f"{path}: {block} must be a mapping with keys {sorted(known)}")
+        for key, v in value.items():
+            if not _is_number(v) or not v > 0:
+                raise ValueError(f"{path}: {block}.{key} must be a number > 0, got {v!r}")
     penalty = hp.get("rejection_penalty", 0.0)
     if not _is_number(penalty) or not 0 <= penalty < float("inf"):
         raise ValueError(f"{path}: rejection_penalty must be a number >= 0, got {penalty!r}")
@@ -737,6 +758,8 @@ def train(args: TrainArgs) -> dict[str, Any]:
 
     args, hp = prepare(args)
     out = Path(args.out)
+    if args.algo == "fitted_q":
+        return _train_fitted_q(args, hp, out)
     total = int(hp["n_timesteps"])
     n_envs = int(hp["n_envs"])
     torch.set_num_threads(args.threads)
@@ -858,6 +881,88 @@ def _pretrain(model: Any, args: TrainArgs, hp: dict[str, Any], out: Path) -> Non
         **record,
     }
     (out / "pretrain.json").write_text(json.dumps(record, default=float))
+
+
+def _train_fitted_q(args: TrainArgs, hp: dict[str, Any], out: Path) -> dict[str, Any]:
+    """``--algo fitted_q`` (``agents.fitted_q``): Monte-Carlo candidate values along behaviour
+    episodes (reset seeds ``PRETRAIN_SEED_BASE + seed·10^3 + i``, until ``n_timesteps`` states),
+    then the value network's fit; the bundle is written to ``OUT/`` and ``OUT/best/`` alike."""
+    import gymnasium as gym
+    import numpy as np
+
+    from agents.bundle import make_manifest, write_bundle
+    from agents.cli import PRETRAIN_SEED_BASE
+    from agents.fitted_q import FittedQ, QTargets, collect_q_targets, fit_q
+    from agents.learned import discrete_wrapper
+
+    if args.resume:
+        raise ValueError("--resume: a fitted_q run is not resumable; train it again")
+    if args.overwrite:
+        clear_run(out)
+    out.mkdir(parents=True, exist_ok=True)
+    config = {"args": dataclasses.asdict(args), "hyperparams": hp, "versions": _versions()}
+    (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+    env = gym.make(args.env, **dict(hp["env_kwargs"]))
+    grid = discrete_wrapper(env, **dict(hp["discrete"]))
+    collect = dict(hp.get("collect") or {})
+    start = time.perf_counter()
+    parts, states, episode = [], 0, 0
+    while states < int(hp["n_timesteps"]):
+        part, _ = collect_q_targets(
+            env, grid, episodes=1, seed0=PRETRAIN_SEED_BASE + args.seed * 10**3 + episode,
+            horizon=int(collect.get("horizon", 8)), gamma=float(collect.get("gamma", 0.95)),
+            oracle_mix=float(collect.get("oracle_mix", 0.5)), seed=args.seed * 10**3 + episode,
+        )  # fmt: skip
+        parts.append(part)
+        states += len(part)
+        episode += 1
+        if episode >= 1000:
+            break
+    data = QTargets(
+        np.concatenate([p.obs for p in parts]), np.concatenate([p.values for p in parts])
+    )
+    np.savez_compressed(out / "q_targets.npz", obs=data.obs, values=data.values)
+    kwargs = {k: hp[k] for k in algo_defaults("fitted_q") if k in hp}
+    if "hidden" in kwargs:
+        kwargs["hidden"] = tuple(kwargs["hidden"])
+    model = FittedQ(
+        env.observation_space, int(grid.action_space.n), grid.base_index, seed=args.seed, **kwargs
+    )
+    fit = dict(hp.get("fit") or {})
+    history = fit_q(
+        model, data, epochs=int(fit.get("epochs", 60)), batch_size=int(fit.get("batch_size", 256)),
+        lr=float(fit.get("learning_rate", 1e-3)), weight_decay=float(fit.get("weight_decay", 1e-5)),
+        seed=args.seed,
+    )  # fmt: skip
+    wall = time.perf_counter() - start
+    manifest = make_manifest(
+        algo="fitted_q",
+        designator=args.name or Path(str(args.hyperparams)).stem,
+        env_id=args.env,
+        env_kwargs=hp["env_kwargs"],
+        wrappers=hp,
+        policy_spaces=model,
+        seed=args.seed,
+        versions=_versions(),
+    )
+    env.close()
+    write_bundle(out, model, None, manifest)
+    write_bundle(out / "best", model, None, manifest)
+    (out / "fit.json").write_text(json.dumps({"episodes": episode, **history}))
+    summary = {
+        "env_id": args.env,
+        "algo": "fitted_q",
+        "designator": manifest["designator"],
+        "num_timesteps": len(data),
+        "resumed_from": None,
+        "wall_time_s": round(wall, 2),
+        "steps_per_s": round(len(data) / wall, 1) if wall > 0 else None,
+        "n_envs": 1,
+        "seed": args.seed,
+        "validation_loss": min(history["validation"]) if history["validation"] else None,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -39,6 +39,7 @@ ALGORITHMS: dict[str, tuple[str, str]] = {
     "ppo": ("stable_baselines3", "PPO"),
     "sac": ("stable_baselines3", "SAC"),
     "maskable_ppo": ("sb3_contrib", "MaskablePPO"),
+    "fitted_q": ("agents.fitted_q", "FittedQ"),
 }
 """``--algo`` name → (module, class) of the Stable-Baselines3 / sb3-contrib algorithm."""
 

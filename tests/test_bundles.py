@@ -286,27 +286,35 @@ default:
 
 @pytest.mark.parametrize(
     ("algo", "extra"),
-    [
+    [  # extra=None: a preset of its own
         (
             "maskable_ppo",
             "  n_steps: 32\n  batch_size: 32\n  discrete: {n_directions: 8, radii: [0.5, 1.0]}\n",
         ),
         ("sac", "  learning_starts: 32\n  buffer_size: 1000\n  batch_size: 32\n"),
+        ("fitted_q", None),
     ],
 )
 def test_each_algorithm_trains_and_evaluates_as_a_bundle(
-    tmp_path: Path, algo: str, extra: str
+    tmp_path: Path, algo: str, extra: str | None
 ) -> None:
     from agents.learned import algorithm_class
 
-    (tmp_path / f"{algo}.yml").write_text(SMALL + extra)
+    text = (
+        SMALL + extra
+        if extra is not None
+        else "default:\n  n_timesteps: 20\n  n_envs: 1\n  collect: {horizon: 1}\n"
+        "  discrete: {base: pursuit, n_directions: 4, radii: [0.3]}\n  fit: {epochs: 2}\n"
+    )
+    (tmp_path / f"{algo}.yml").write_text(text)
     out = tmp_path / "run"
     proc = run(
         "train.py", "--algo", algo, "--hyperparams", str(tmp_path / f"{algo}.yml"),
         "--out", str(out), "--name", f"my_{algo}",
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    assert algorithm_class(algo).load(out / "model.zip", device="cpu").num_timesteps >= 128
+    steps = 20 if algo == "fitted_q" else 128
+    assert algorithm_class(algo).load(out / "model.zip", device="cpu").num_timesteps >= steps
     proc = run(
         "evaluate.py", "--designators", "pursuit", "--episodes", "2", "--model", str(out),
         "--json", str(tmp_path / "e.json"),

@@ -1,0 +1,315 @@
+"""Fitted Monte-Carlo Q: learn which waypoint correction pays off, from branched rollouts.
+
+One step of policy iteration on top of ``pursuit``, with the action values learned by a network
+that sees the observation only:
+
+1. **targets** (:func:`collect_q_targets`): along episodes of a behaviour policy, at every
+   decision the environment snapshot (``LeaderFollowEnv.get_state``) is branched once per
+   candidate of :class:`~agents.learned.ResidualWaypointChoice` (NONE, pursuit's waypoint,
+   pursuit's waypoint + a polar grid of offsets): the candidate's step, then ``pursuit`` for
+   ``horizon`` steps, in a private scratch env (the rollouts of ``agents.planner``'s oracle). The
+   discounted return is a Monte-Carlo sample of ``Q_pursuit(state, candidate)``. A candidate the
+   env would reject leads to Algorithm 1's STOP, the same next state for all of them, so one
+   rejected candidate is rolled out and its return stands for every rejected one.
+2. **fit** (:class:`FittedQ`): an MLP ``obs → K values`` regressed on those targets (MSE, inputs
+   standardised with the data's mean and std). The true future of the leader enters only the
+   targets; the network cannot see it, so what it learns is the expected value given what the
+   robot observes — averaged over the leader's hidden plans as they really occur.
+3. **act**: the candidate with the largest predicted value, but pursuit's own waypoint unless
+   another one beats it by ``margin`` (deviating on noise costs more than it gains). At run time
+   the designator reads the observation only (the candidates need pursuit, an observation-only
+   heuristic, and no what-if query).
+
+The behaviour policy mixes pursuit and the oracle's choice (``oracle_mix``), so that the data
+cover both the states pursuit reaches (including the ones before a collision) and the states a
+better policy reaches. Training never reports the oracle as a policy.
+
+:class:`FittedQ` quacks like a Stable-Baselines3 model where ``agents.learned`` needs it
+(``save``/``load``, ``predict``, spaces, ``num_timesteps``), so it is saved as a model bundle
+(algorithm ``fitted_q``) and evaluated like every other learned designator.
+"""
+
+from __future__ import annotations
+
+import io
+import time
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from numpy.typing import NDArray
+
+__all__ = ["FittedQ", "QTargets", "collect_q_targets", "fit_q"]
+
+
+class QTargets:
+    """Observations ``(N, obs_dim)`` float32 and their candidate values ``(N, K)`` float64."""
+
+    def __init__(self, obs: NDArray[np.float32], values: NDArray[np.float64]) -> None:
+        if obs.ndim != 2 or values.ndim != 2 or obs.shape[0] != values.shape[0]:
+            raise ValueError(f"obs {obs.shape} and values {values.shape} do not pair up")
+        if not np.all(np.isfinite(values)):
+            raise ValueError("values must be finite")
+        self.obs = obs
+        self.values = values
+
+    def __len__(self) -> int:
+        return int(self.obs.shape[0])
+
+
+def collect_q_targets(
+    env: gym.Env,
+    grid: Any,
+    *,
+    episodes: int,
+    seed0: int,
+    horizon: int = 8,
+    gamma: float = 0.95,
+    oracle_mix: float = 0.5,
+    seed: int = 0,
+    progress: bool = False,
+) -> tuple[QTargets, dict[str, Any]]:
+    """Monte-Carlo candidate values along ``episodes`` episodes (reset seeds ``seed0 + i``).
+
+    Args:
+        env: a TrajExt env (``gymnasium.make``; its time limit bounds the rollouts).
+        grid: the :class:`~agents.learned.ResidualWaypointChoice` whose candidates are valued;
+            it must wrap ``env``.
+        episodes, seed0: the behaviour episodes.
+        horizon, gamma: pursuit steps after the candidate's step, and the discount.
+        oracle_mix: probability of executing the best-valued candidate (the oracle's choice)
+            instead of pursuit's at each step of the behaviour policy.
+        seed: seeds the behaviour mixture.
+
+    Returns:
+        the targets and a summary (states, rollouts, wall time, behaviour returns).
+    """
+    from agents.planner import OracleDesignator, PlannerParams
+
+    if not 0.0 <= oracle_mix <= 1.0:
+        raise ValueError(f"oracle_mix must be in [0, 1], got {oracle_mix}")
+    oracle = OracleDesignator(env, PlannerParams(horizon=horizon, gamma=gamma))
+    sim = oracle.scratch()
+    rng = np.random.default_rng(seed)
+    base: Any = env.unwrapped
+    limit_total = env.spec.max_episode_steps if env.spec is not None else None
+    obs_rows: list[NDArray[np.float32]] = []
+    value_rows: list[NDArray[np.float64]] = []
+    returns: list[float] = []
+    rollouts, t0 = 0, time.perf_counter()
+    for i in range(episodes):
+        obs, _ = grid.reset(seed=seed0 + i)
+        total, done = 0.0, False
+        while not done:
+            state = base.get_state()
+            limit = None if limit_total is None else int(limit_total) - state.steps
+            actions = np.asarray(grid.grid_actions, dtype=np.float32)
+            sim.set_state(state)
+            ok = np.asarray(sim.check_waypoints(actions).ok, dtype=bool)
+            values = np.empty(actions.shape[0])
+            brake = None
+            for k in range(actions.shape[0]):
+                if ok[k] or brake is None:
+                    v = oracle._rollout(state, actions[k], limit)
+                    rollouts += 1
+                    if not ok[k]:
+                        brake = v
+                    values[k] = v
+                else:
+                    values[k] = brake
+            obs_rows.append(np.asarray(obs, dtype=np.float32))
+            value_rows.append(values)
+            pick = int(np.argmax(values)) if rng.random() < oracle_mix else grid.base_index
+            obs, reward, terminated, truncated, _ = grid.step(pick)
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+        if progress:
+            print(f"episode {i + 1}/{episodes}: {len(obs_rows)} states", flush=True)
+    data = QTargets(np.stack(obs_rows), np.stack(value_rows))
+    summary = {
+        "states": len(data),
+        "rollouts": rollouts,
+        "wall_s": round(time.perf_counter() - t0, 1),
+        "behaviour_mean_return": float(np.mean(returns)),
+    }
+    return data, summary
+
+
+class _Net(th.nn.Module):
+    def __init__(self, obs_dim: int, k: int, hidden: tuple[int, ...]) -> None:
+        super().__init__()
+        layers: list[th.nn.Module] = []
+        width = obs_dim
+        for h in hidden:
+            layers += [th.nn.Linear(width, h), th.nn.ReLU()]
+            width = h
+        layers.append(th.nn.Linear(width, k))
+        self.body = th.nn.Sequential(*layers)
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        return self.body(x)
+
+
+class FittedQ:
+    """An MLP ``observation → value of each candidate`` with the decision rule of the module
+    docstring; saved and loaded like an SB3 model (a zip with the weights and settings).
+
+    Args:
+        observation_space: the env's observation space (Box).
+        n_candidates: K, the size of the candidate grid (``Discrete(K)`` action space).
+        base_index: the index of the base designator's own candidate (pursuit's waypoint).
+        margin: how much a candidate's predicted value must exceed the base's to be chosen.
+        hidden: hidden layer widths.
+    """
+
+    def __init__(
+        self,
+        observation_space: gym.spaces.Box,
+        n_candidates: int,
+        base_index: int,
+        *,
+        margin: float = 0.0,
+        hidden: tuple[int, ...] = (256, 256),
+        seed: int = 0,
+    ) -> None:
+        if not 0 <= base_index < n_candidates:
+            raise ValueError(f"base_index {base_index} outside [0, {n_candidates})")
+        if not margin >= 0:
+            raise ValueError(f"margin must be >= 0, got {margin}")
+        self.observation_space = observation_space
+        self.action_space = gym.spaces.Discrete(n_candidates)
+        self.base_index = int(base_index)
+        self.margin = float(margin)
+        self.hidden = tuple(int(h) for h in hidden)
+        dim = int(np.prod(observation_space.shape))
+        th.manual_seed(seed)
+        self.net = _Net(dim, n_candidates, self.hidden)
+        self.mean = np.zeros(dim, dtype=np.float32)
+        self.std = np.ones(dim, dtype=np.float32)
+        self.value_scale = 1.0
+        self.num_timesteps = 0
+
+    def values(self, obs: NDArray[np.floating]) -> NDArray[np.float64]:
+        """Predicted candidate values ``(N, K)`` for raw observations ``(N, obs_dim)``."""
+        x = (np.asarray(obs, dtype=np.float32) - self.mean) / self.std
+        with th.no_grad():
+            out = self.net(th.as_tensor(x, dtype=th.float32)).numpy()
+        return out.astype(np.float64) * self.value_scale
+
+    def predict(
+        self, obs: NDArray[np.floating], deterministic: bool = True, **_: Any
+    ) -> tuple[NDArray[np.int64], None]:
+        """Indices ``(N,)``: the best-valued candidate, the base's unless beaten by ``margin``."""
+        q = self.values(np.atleast_2d(obs))
+        best = np.argmax(q, axis=1)
+        base = q[:, self.base_index]
+        keep = q[np.arange(q.shape[0]), best] <= base + self.margin
+        best[keep] = self.base_index
+        return best.astype(np.int64), None
+
+    def set_random_seed(self, seed: int) -> None:
+        """Nothing is random at run time (the decision is deterministic)."""
+
+    # -- persistence (a zip like SB3's, so bundles treat it alike) ----------------------------
+    def save(self, path: str | Path) -> None:
+        settings = {
+            "obs_low": self.observation_space.low.tolist(),
+            "obs_high": self.observation_space.high.tolist(),
+            "n_candidates": int(self.action_space.n),
+            "base_index": self.base_index,
+            "margin": self.margin,
+            "hidden": list(self.hidden),
+            "mean": self.mean.tolist(),
+            "std": self.std.tolist(),
+            "value_scale": self.value_scale,
+            "num_timesteps": self.num_timesteps,
+        }
+        buffer = io.BytesIO()
+        th.save(self.net.state_dict(), buffer)
+        import json
+
+        p = Path(path)
+        if p.suffix != ".zip":
+            p = p.with_name(p.name + ".zip")
+        with zipfile.ZipFile(p, "w") as zf:
+            zf.writestr("settings.json", json.dumps(settings))
+            zf.writestr("weights.pt", buffer.getvalue())
+
+    @classmethod
+    def load(cls, path: str | Path, device: str = "cpu", **_: Any) -> FittedQ:
+        import json
+
+        with zipfile.ZipFile(path) as zf:
+            s = json.loads(zf.read("settings.json"))
+            weights = zf.read("weights.pt")
+        space = gym.spaces.Box(
+            np.asarray(s["obs_low"], dtype=np.float32), np.asarray(s["obs_high"], dtype=np.float32)
+        )
+        model = cls(
+            space, s["n_candidates"], s["base_index"], margin=s["margin"], hidden=tuple(s["hidden"])
+        )
+        state = th.load(io.BytesIO(weights), map_location=device, weights_only=True)
+        model.net.load_state_dict(state)
+        model.mean = np.asarray(s["mean"], dtype=np.float32)
+        model.std = np.asarray(s["std"], dtype=np.float32)
+        model.value_scale = float(s["value_scale"])
+        model.num_timesteps = int(s["num_timesteps"])
+        return model
+
+
+def fit_q(
+    model: FittedQ,
+    data: QTargets,
+    *,
+    epochs: int = 60,
+    batch_size: int = 256,
+    lr: float = 1e-3,
+    weight_decay: float = 1e-5,
+    validation: float = 0.1,
+    seed: int = 0,
+) -> dict[str, list[float]]:
+    """Regress ``model``'s values on ``data`` (MSE), keeping the epoch with the lowest loss on a
+    held-out ``validation`` share of the states; returns the per-epoch train/validation losses."""
+    rng = np.random.default_rng(seed)
+    th.manual_seed(seed)
+    n = len(data)
+    order = rng.permutation(n)
+    n_val = round(validation * n)
+    val, train = order[:n_val], order[n_val:]
+    model.mean = data.obs[train].mean(axis=0).astype(np.float32)
+    model.std = (data.obs[train].std(axis=0) + 1e-3).astype(np.float32)
+    scale = float(np.std(data.values[train])) or 1.0
+    model.value_scale = scale
+    x = th.as_tensor((data.obs - model.mean) / model.std, dtype=th.float32)
+    y = th.as_tensor(data.values / scale, dtype=th.float32)
+    opt = th.optim.Adam(model.net.parameters(), lr=lr, weight_decay=weight_decay)
+    history: dict[str, list[float]] = {"train": [], "validation": []}
+    best, best_state = np.inf, None
+    for _ in range(epochs):
+        model.net.train()
+        perm = rng.permutation(train)
+        total = 0.0
+        for lo in range(0, perm.size, batch_size):
+            idx = th.as_tensor(perm[lo : lo + batch_size])
+            loss = th.nn.functional.mse_loss(model.net(x[idx]), y[idx])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss.item()) * idx.numel()
+        model.net.eval()
+        history["train"].append(total / max(train.size, 1))
+        if n_val:
+            with th.no_grad():
+                v = float(th.nn.functional.mse_loss(model.net(x[val]), y[val]).item())
+            history["validation"].append(v)
+            if v < best:
+                best = v
+                best_state = {k: t.clone() for k, t in model.net.state_dict().items()}
+    if best_state is not None:
+        model.net.load_state_dict(best_state)
+    model.num_timesteps = n
+    return history
