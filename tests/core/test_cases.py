@@ -1,4 +1,4 @@
-"""The paper's initial segment and Cases 1-4 replayed in paper mode (PAPER_NOTES, "The cases")."""
+"""The paper's initial segment and Cases 1-4 replayed in paper mode (docs/method.md, "The cases")."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def test_initial_segment_waypoints_and_rest() -> None:
 
 def test_initial_segment_max_speed() -> None:
     # Eq. 27 by hand: x = t^3/40 - 3t^4/640, so v = 3t^2/40 - 3t^3/160 and a = 3t/20 - 9t^2/160,
-    # which vanishes at t = 8/3 s, where v = 8/45 m/s (PAPER_NOTES rounds it to 0.178 m/s)
+    # which vanishes at t = 8/3 s, where v = 8/45 m/s (docs/method.md, "The cases", rounds it to 0.178 m/s)
     ts = np.linspace(0.0, 4.0, 4001)
     vel = INITIAL_SEGMENT.velocity(ts)
     np.testing.assert_allclose(vel[:, 0], 3 * ts**2 / 40 - 3 * ts**3 / 160, rtol=0.0, atol=1e-14)

@@ -17,7 +17,7 @@ from trajext_gym.core.polynomial import PolySegment
 from trajext_gym.core.restrictions import Restrictions
 from trajext_gym.core.solver import ExtensionSolver
 
-# The paper's own cases are unchecked replays (PAPER_NOTES: Cases 2 and 4 exceed c_max while
+# The paper's own cases are unchecked replays (docs/method.md, "CheckRestrictions": Cases 2 and 4 exceed c_max while
 # moving), so the replays use generous limits; the rejection tests use the paper's limits.
 LOOSE = Restrictions(v_max=10.0, c_max=None)
 
@@ -83,7 +83,7 @@ def test_case3_replay_stop_and_go() -> None:
 
 
 def test_case1_with_paper_limits_is_accepted_throughout() -> None:
-    # Case 1 meets the paper's limits under the practical rule (PAPER_NOTES)
+    # Case 1 meets the paper's limits under the practical rule (docs/method.md, "CheckRestrictions")
     ex = _paper_extender(Restrictions())
     for wp in cases.CASES["case1"].phases[0].waypoints:
         res = ex.extend(wp)
@@ -353,8 +353,8 @@ def test_random_chains_keep_the_trajectory_c1(steps: list[tuple[float, float] | 
 def test_results_are_the_documented_frozen_dataclasses_and_stop_point_is_the_stop_position() -> (
     None
 ):
-    """The hot path builds its results without the dataclass constructors: they must still
-    equal, print and freeze like the dataclasses; ``stop_point`` is ``stop_position``."""
+    """Results equal, print and freeze like the documented dataclasses; ``stop_point`` is
+    ``stop_position``, the committed segment's end point bit for bit."""
     import dataclasses
 
     from trajext_gym.core.extender import ExtensionResult

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from numpy.polynomial import polynomial as P
 
 from trajext_gym.core import _check_kernel as _kernel
 from trajext_gym.core import cases
@@ -199,7 +200,7 @@ def test_standing_still_is_finite_and_ok(degree: int) -> None:
 
 def test_case2_terminal_divergence_gives_no_false_rejection_and_no_nan() -> None:
     seg = cases.run_case("case2").segments[1]
-    # the divergence is real: kappa ~ K/(T - tau) near the stop (PAPER_NOTES)
+    # the divergence is real: kappa ~ K/(T - tau) near the stop (docs/method.md, "CheckRestrictions")
     tau = np.array([seg.t_end - 0.01])
     v, a = seg.velocity(tau)[0], seg.acceleration(tau)[0]
     assert abs(v[0] * a[1] - v[1] * a[0]) / np.hypot(*v) ** 3 > 40.0
@@ -216,7 +217,7 @@ def test_case2_terminal_divergence_gives_no_false_rejection_and_no_nan() -> None
 
 def test_turn_rate_at_the_stop_is_finite_and_continuous() -> None:
     seg = cases.run_case("case2").segments[1]
-    # omega from the plain formula converges as tau -> T (PAPER_NOTES: about 0.13 rad/s)
+    # omega from the plain formula converges as tau -> T (docs/method.md, "CheckRestrictions": about 0.13 rad/s)
     ts = seg.t_end - np.array([1e-2, 1e-3, 1e-4])
     v, a = seg.velocity(ts), seg.acceleration(ts)
     omega = np.abs(v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.sum(v * v, axis=1)
@@ -380,7 +381,6 @@ def test_near_limit_speed_is_settled_exactly_on_both_paths(delta: float) -> None
 
 
 def test_check_result_is_a_frozen_dataclass_equal_to_one_built_by_its_constructor() -> None:
-    # check() builds its CheckResult without the dataclass __init__ (a fast path)
     r = Restrictions(omega_max=1.0)
     res = r.check(_parabola(0.3, 0.05, 1.7))
     built = CheckResult(
@@ -489,3 +489,126 @@ def test_max_speed_exactly_at_the_limit_is_settled(delta: float) -> None:
         assert res.ok is (delta < 0)
     if delta < 0 and abs(delta) >= 1e-12:
         assert raw[6]  # refined <= v_max < refined + bound: the settling ran
+
+
+# -- the speed verdict against an independent numpy-roots reference ------------------------------
+_coef = st.one_of(st.just(0.0), st.floats(1e-3, 1e2), st.floats(-1e2, -1e-3))
+
+
+def _reference_max_s(c: np.ndarray, a: float, b: float) -> tuple[float, float]:
+    """Independent reference of the settling: ``max |v|^2`` on ``[a, b]`` from the expanded
+    polynomial ``s = |v|^2`` (the velocity rows as the kernel forms them), the real parts of
+    ``numpy.polynomial`` roots of ``s'`` (clipped) and ``P.polyval``; and the scale of ``s``'s
+    rounding, ``sum_i |s_i| max(|a|, |b|)^i``."""
+    n = c.shape[0] - 1
+    if n == 0:
+        return 0.0, 0.0
+    v = c[1:] * np.arange(1.0, n + 1.0)[:, None]
+    s = np.convolve(v[:, 0], v[:, 0]) + np.convolve(v[:, 1], v[:, 1])
+    cand = [a, b]
+    der = np.trim_zeros(P.polyder(s), "b")
+    if der.shape[0] > 1:
+        cand.extend(float(np.clip(r.real, a, b)) for r in np.atleast_1d(P.polyroots(der)))
+    scale = float(P.polyval(max(abs(a), abs(b)), np.abs(s)))
+    return float(np.max(P.polyval(np.asarray(cand), s))), scale
+
+
+def _from_velocity(vx: np.ndarray, vy: np.ndarray, x0: float = 0.3) -> np.ndarray:
+    """Position coefficients ``(n+1, 2)`` of the velocity ``(vx, vy)`` (``n`` coefficients each)."""
+    n = max(vx.shape[0], vy.shape[0])
+    c = np.zeros((n + 1, 2))
+    c[0] = x0
+    c[1 : vx.shape[0] + 1, 0] = vx / np.arange(1.0, vx.shape[0] + 1.0)
+    c[1 : vy.shape[0] + 1, 1] = vy / np.arange(1.0, vy.shape[0] + 1.0)
+    return c
+
+
+_root = st.floats(-1.0, 5.0, allow_nan=False)
+
+
+@st.composite
+def _velocities(draw: st.DrawFn) -> np.ndarray:
+    """Candidates ``c (n+1, 2)``: random velocities and the degenerate kinds (repeated roots of
+    ``v`` and so of ``s'``, a flat maximum, constant speed, zero velocity), with trailing zero
+    coefficients at times."""
+    kind = draw(st.sampled_from(["random", "repeated", "flat", "constant", "zero"]))
+    if kind == "random":
+        m = draw(st.integers(1, 8))
+        vx = np.array(draw(st.lists(_coef, min_size=m, max_size=m)))
+        vy = np.array(draw(st.lists(_coef, min_size=m, max_size=m)))
+    elif kind == "repeated":  # v = k (t - r1)^m1 (t - r2)^m2 (u, w): s' has roots of order 2m - 1
+        r1, r2 = draw(_root), draw(_root)
+        m1, m2 = draw(st.integers(1, 3)), draw(st.integers(0, 2))
+        vx = draw(_coef) * P.polyfromroots([r1] * m1 + [r2] * m2)
+        vy = draw(_coef) * P.polyfromroots([r1] * m1) if draw(st.booleans()) else np.zeros(1)
+    elif kind == "flat":  # vx = k (1 - (t - r)^4 / 2): s = k^2 (1 - u^4 + u^8 / 4), flat max at r
+        r, k = draw(_root), draw(st.floats(0.1, 2.0))
+        vx = k * P.polysub([1.0], 0.5 * P.polyfromroots([r] * 4))
+        vy = np.zeros(1)
+    elif kind == "constant":  # constant velocity: |v|^2 constant
+        vx, vy = np.array([draw(_coef)]), np.array([draw(_coef)])
+    else:
+        vx = vy = np.zeros(draw(st.integers(0, 6)))
+    zeros = draw(st.integers(0, 2))
+    return _from_velocity(np.concatenate([vx, np.zeros(zeros)]), vy)
+
+
+# zero or of magnitude >= 1e-3 (the reference's companion matrix overflows on a subnormal one)
+_unit = st.one_of(st.just(0.0), st.floats(1e-3, 1.0), st.floats(-1.0, -1e-3))
+
+
+@given(
+    st.lists(_unit, min_size=12, max_size=12),
+    st.floats(0.5, 6.0),
+    st.sampled_from([0.0, 1e-14, -1e-14, 1e-11, -1e-11, 1e-8, -1e-8, 1e-6, -1e-6]),
+)
+def test_speed_verdict_near_the_limit_agrees_with_numpy_roots(
+    raw: list[float], duration: float, delta: float
+) -> None:
+    """Scaled so that the true max speed is v_max (1 + delta): the verdict (single and batched)
+    is the numpy-roots reference's except within 1e-12 relative of v_max, and a settled
+    max_speed agrees with the reference to 1e-12 relative."""
+    c = np.array(raw).reshape(6, 2) * (0.3 ** np.arange(6.0))[:, None]
+    s0, _ = _reference_max_s(c, 0.0, duration)
+    if not s0 > 1e-6:
+        return
+    c[1:] *= 0.4 * (1.0 + delta) / math.sqrt(s0)
+    want = math.sqrt(_reference_max_s(c, 0.0, duration)[0])
+    r = Restrictions(c_max=None)
+    res = r.check(PolySegment(0.0, duration, c))
+    batch = r.check_batch(c[None], duration).result(0)
+    assert res.ok is batch.ok and res.max_speed == batch.max_speed
+    if abs(want - 0.4) > 1e-12 * 0.4:
+        assert res.ok is (want < 0.4)
+    if res.speed_error_bound == 0.0:  # settled
+        assert res.max_speed == pytest.approx(want, rel=1e-12)
+    else:  # decided without settling: attained and certified
+        assert res.max_speed <= want * (1 + 1e-12)
+        assert res.max_speed + res.speed_error_bound >= want * (1 - 1e-12)
+
+
+@given(
+    c=_velocities(),
+    duration=st.floats(1e-2, 6.0, allow_nan=False),
+    delta=st.sampled_from([0.0, 1e-14, -1e-14, 1e-11, -1e-11, 1e-8, -1e-8, 1e-6, -1e-6]),
+)
+def test_speed_verdict_on_degenerate_velocities_agrees_with_numpy_roots(
+    c: np.ndarray, duration: float, delta: float
+) -> None:
+    """Repeated roots of v (and of s'), flat maxima, constant speed, trailing zero coefficients,
+    scaled so that the true max speed is v_max (1 + delta): ``check`` decides as the reference
+    except within 1e-12 relative of v_max, and a settled max_speed is the reference's."""
+    s0, _ = _reference_max_s(c, 0.0, duration)
+    if not s0 > 1e-6:
+        return
+    c = c.copy()
+    c[1:] *= 0.4 * (1.0 + delta) / math.sqrt(s0)
+    want = math.sqrt(_reference_max_s(c, 0.0, duration)[0])
+    res = Restrictions(c_max=None).check(PolySegment(0.0, duration, c))
+    if abs(want - 0.4) > 1e-12 * 0.4:
+        assert res.ok is (want < 0.4)
+    if res.speed_error_bound == 0.0:  # settled
+        assert res.max_speed == pytest.approx(want, rel=1e-12)
+    else:
+        assert res.max_speed <= want * (1 + 1e-12)
+        assert res.max_speed + res.speed_error_bound >= want * (1 - 1e-12)

@@ -347,7 +347,7 @@ def test_bad_call_inputs() -> None:
         s.next_segment(PolySegment(0.0, 4.0, np.full((6, 2), 1e308)), [0.0, 0.0])
     with pytest.raises(ValueError, match="overflowed"):
         s.next_coeffs_batch(np.full((6, 2), 1e308), [[0.0, 0.0]])
-    # pairs of floats take a fast path: the same checks apply
+    # tuples of floats are checked like arrays
     with pytest.raises(ValueError, match="waypoint must be finite"):
         s.next_segment(INITIAL_SEGMENT, (0.0, float("nan")))
     with pytest.raises(ValueError, match="position must be finite"):

@@ -61,7 +61,7 @@ def test_wrongly_shaped_action_raises(make_env: Any, shape: tuple[int, ...]) -> 
 
 
 def test_every_action_container_gives_the_same_episode(make_env: Any) -> None:
-    """float32 arrays (the fast path), float64 arrays, lists, tuples and int arrays are the
+    """float32 arrays, float64 arrays, lists, tuples and int arrays are the
     same action: the same floats reach the env, the same episode follows."""
     rng = np.random.default_rng(3)
     acts = rng.uniform(-1.3, 1.3, (12, 2)).astype(np.float32)
@@ -493,17 +493,6 @@ def test_reward_weights_must_make_carrying_on_worth_it() -> None:
         RewardWeights(collision=-1.0)
 
 
-def test_tracking_reward_peaks_at_the_follow_distance() -> None:
-    from trajext_gym.envs.config import LeaderFollowConfig
-    from trajext_gym.envs.reward import tracking_score
-
-    cfg = LeaderFollowConfig()
-    d = np.linspace(0.0, 5.0, 501)
-    s = np.array([tracking_score(x, cfg) for x in d])
-    assert d[np.argmax(s)] == pytest.approx(cfg.follow_distance)
-    assert np.all((s >= 0.0) & (s <= 1.0))
-
-
 def test_fast_kinematics_agree_with_the_extenders_trajectory(make_env: Any, feasible: Any) -> None:
     """The env reads positions from the last segment; the extender's piecewise trajectory agrees."""
     env = make_env(seed=17)
@@ -517,8 +506,7 @@ def test_fast_kinematics_agree_with_the_extenders_trajectory(make_env: Any, feas
         _, _, term, trunc, _ = env.step(a)
         times = np.linspace(t0, ext.t, 7)
         np.testing.assert_allclose(env._positions(times), ext.position(times), atol=1e-12)
-        for t in times:
-            np.testing.assert_allclose(env._velocity(float(t)), ext.velocity(float(t)), atol=1e-12)
+        np.testing.assert_allclose(env._vel, ext.velocity(ext.t), atol=1e-12)
         np.testing.assert_allclose(env.robot_position, ext.position(ext.t), atol=1e-12)
         assert env.world.time == pytest.approx(ext.t)  # the leader's clock and the robot's
         np.testing.assert_allclose(env.world.robot_position, env.robot_position, atol=1e-12)

@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from trajext_gym.envs import LeaderFollowConfig, LeaderFollowEnv, RewardWeights
-from trajext_gym.envs.reward import step_reward_terms
+from trajext_gym.envs.reward import unweighted_terms, weighted_terms
 from trajext_gym.world import WorldConfig
 
 ID = "TrajExt/LeaderFollow-v0"
@@ -248,9 +248,18 @@ def test_the_reward_is_finite_with_every_weight_at_its_bound() -> None:
         rejected, at_rest, standing, collision, lost = (bool(f) for f in flags)
         for distance in (0.0, cfg.follow_distance, cfg.lost_distance, 1e300):
             for jump in (0.0, 1.0, 1e300, math.inf):
-                terms = step_reward_terms(
-                    distance, rejected, at_rest, standing, jump, collision, lost, cfg
+                raw = unweighted_terms(
+                    cfg,
+                    distance=distance,
+                    rejected=rejected,
+                    at_rest=at_rest,
+                    leader_standing=standing,
+                    accel_jump=jump,
+                    collision=collision,
+                    leader_lost=lost,
                 )
+                assert all(-1.0 <= v <= 1.0 for v in raw.values()), raw
+                terms = weighted_terms(raw, cfg.reward)
                 assert all(math.isfinite(v) for v in terms.values()), terms
                 assert math.isfinite(sum(terms.values()))
     env = gymnasium.make(ID, config=cfg)

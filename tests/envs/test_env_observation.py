@@ -10,7 +10,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from trajext_gym.envs.config import LeaderFollowConfig
-from trajext_gym.envs.observation import ObservationCodec, rotate_to_frame, target_to_action
+from trajext_gym.envs.observation import (
+    _KERNEL_BLOCKS,
+    ObservationCodec,
+    observation_components,
+    target_to_action,
+)
 
 CFG = LeaderFollowConfig()
 CODEC = ObservationCodec(CFG)
@@ -18,6 +23,12 @@ N_RAYS = CFG.world_config.lidar_rays
 
 coord = st.floats(-20.0, 20.0, allow_nan=False)
 vec = st.tuples(coord, coord).map(np.array)
+
+
+def _to_robot_frame(v: np.ndarray, heading: float) -> np.ndarray:
+    """A world-frame vector in the frame whose x axis points along ``heading``."""
+    c, s = math.cos(heading), math.sin(heading)
+    return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])
 
 
 def _encode(heading: float, anchor: np.ndarray, leader: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -52,23 +63,13 @@ def test_decode_returns_robot_frame_si_values(heading: float, x: float, y: float
     world = np.array([x, y])
     obs = _encode(heading, world, 3.0 * world, 0.1 * world)
     d = CODEC.decode(obs)
-    rf = rotate_to_frame(world, heading)
+    rf = _to_robot_frame(world, heading)
     np.testing.assert_allclose(d["anchor"], rf, atol=1e-6)
     np.testing.assert_allclose(d["leader_position"], 3.0 * rf, atol=1e-5)
     np.testing.assert_allclose(d["leader_from_anchor"], 2.0 * rf, atol=1e-5)
     np.testing.assert_allclose(d["velocity"], 0.1 * rf, atol=1e-6)
     assert d["leader_age"][0] == pytest.approx(3.0, rel=1e-6)
     np.testing.assert_allclose(d["lidar"], 2.0, rtol=1e-6)
-
-
-def test_rotate_to_frame_puts_the_heading_on_the_x_axis() -> None:
-    h = 0.7
-    np.testing.assert_allclose(
-        rotate_to_frame([math.cos(h), math.sin(h)], h), [1.0, 0.0], atol=1e-15
-    )
-    np.testing.assert_allclose(
-        rotate_to_frame([-math.sin(h), math.cos(h)], h), [0.0, 1.0], atol=1e-15
-    )
 
 
 def test_target_to_action_is_the_scaled_offset_from_the_anchor_and_clips() -> None:
@@ -184,3 +185,20 @@ def test_encode_rejects_wrongly_shaped_arrays() -> None:
             CODEC.encode(**{**good, key: bad})  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="out"):
         CODEC.encode(**good, out=np.empty(CODEC.size))  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("kw", [{}, {"m": 4, "n": 7}, {"stop_action": True, "lidar_rays": 8}])
+def test_the_component_table_is_the_one_source_of_layout_bounds_and_scales(
+    kw: dict[str, object],
+) -> None:
+    cfg = LeaderFollowConfig.from_kwargs(**kw)
+    codec = ObservationCodec(cfg)
+    table = observation_components(cfg)
+    assert [c.name for c in table] == list(codec.layout)
+    assert set(codec.layout) <= set(_KERNEL_BLOCKS)  # the encoder writes every block
+    decoded = codec.decode(np.full(codec.size, 0.5, dtype=np.float32))
+    for c in table:
+        sl = codec.layout[c.name]
+        assert sl.stop - sl.start == c.size > 0
+        assert np.all(codec.low[sl] == c.low) and np.all(codec.high[sl] == c.high)
+        np.testing.assert_array_equal(decoded[c.name], 0.5 * c.scale)

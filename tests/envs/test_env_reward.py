@@ -1,18 +1,24 @@
-"""Reward terms: signs, weights, the stop exemption, terminal steps."""
+"""Reward terms: one table of names, signs, weights, the stop exemption, terminal steps."""
 
 from __future__ import annotations
 
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
 import pytest
 
+from trajext_gym.envs import LeaderFollowEnv
 from trajext_gym.envs.config import LeaderFollowConfig, RewardWeights
-from trajext_gym.envs.reward import REWARD_TERMS, StepOutcome, reward_terms
+from trajext_gym.envs.reward import REWARD_TERMS, unweighted_terms, weighted_terms
 
 CFG = LeaderFollowConfig()
 
 
-def _outcome(**kw: object) -> StepOutcome:
-    base: dict[str, object] = dict(
-        distance=CFG.follow_distance,
+def _terms(cfg: LeaderFollowConfig = CFG, **kw: Any) -> dict[str, float]:
+    """The weighted terms of a step that, by default, is perfect (at the follow distance)."""
+    facts: dict[str, Any] = dict(
+        distance=cfg.follow_distance,
         rejected=False,
         at_rest=False,
         leader_standing=False,
@@ -20,33 +26,68 @@ def _outcome(**kw: object) -> StepOutcome:
         collision=False,
         leader_lost=False,
     )
-    base.update(kw)
-    return StepOutcome(**base)  # type: ignore[arg-type]
+    facts.update(kw)
+    return weighted_terms(unweighted_terms(cfg, **facts), cfg.reward)
+
+
+def test_the_terms_the_weights_and_the_docstring_name_the_same_things() -> None:
+    assert REWARD_TERMS == tuple(f.name for f in fields(RewardWeights))
+    assert tuple(_terms()) == REWARD_TERMS
+    rewards_doc = (LeaderFollowEnv.__doc__ or "").split("## Rewards")[1].split("##")[0]
+    for name in REWARD_TERMS:
+        assert f"``{name}``" in rewards_doc, name
+    kinds = {f.name: f.metadata["kind"] for f in fields(RewardWeights)}
+    assert set(kinds.values()) == {"bonus", "penalty", "terminal"}
 
 
 def test_a_perfect_step_earns_alive_plus_full_tracking() -> None:
-    r = reward_terms(_outcome(), CFG)
-    assert list(r) == list(REWARD_TERMS)
+    r = _terms()
     assert r["alive"] == CFG.reward.alive and r["tracking"] == pytest.approx(CFG.reward.tracking)
     assert all(r[k] == 0.0 for k in REWARD_TERMS if k not in ("alive", "tracking"))
 
 
+def test_the_reward_is_the_weighted_sum_of_the_unweighted_terms() -> None:
+    w = RewardWeights(alive=0.5, tracking=2.0, rejection=0.2, stop=0.1, smoothness=0.1)
+    cfg = LeaderFollowConfig(reward=w)
+    raw = unweighted_terms(
+        cfg,
+        distance=1.7,
+        rejected=True,
+        at_rest=True,
+        leader_standing=False,
+        accel_jump=0.05,
+        collision=False,
+        leader_lost=False,
+    )
+    assert all(-1.0 <= v <= 1.0 for v in raw.values())
+    weighted = weighted_terms(raw, w)
+    assert weighted == {k: getattr(w, k) * raw[k] for k in REWARD_TERMS}
+    assert weighted["rejection"] == -0.2 and weighted["stop"] == -0.1
+
+
+def test_tracking_peaks_at_the_follow_distance() -> None:
+    d = np.linspace(0.0, 5.0, 501)
+    s = np.array([_terms(distance=float(x))["tracking"] for x in d])
+    assert d[np.argmax(s)] == pytest.approx(CFG.follow_distance)
+    assert np.all((s >= 0.0) & (s <= CFG.reward.tracking))
+
+
 def test_stop_penalty_only_while_the_leader_moves() -> None:
-    assert reward_terms(_outcome(at_rest=True), CFG)["stop"] == -CFG.reward.stop
-    assert reward_terms(_outcome(at_rest=True, leader_standing=True), CFG)["stop"] == 0.0
+    assert _terms(at_rest=True)["stop"] == -CFG.reward.stop
+    assert _terms(at_rest=True, leader_standing=True)["stop"] == 0.0
 
 
 def test_smoothness_is_normalised_and_capped() -> None:
     a_ref = CFG.v_max / CFG.dt
-    half = reward_terms(_outcome(accel_jump=0.5 * a_ref), CFG)["smoothness"]
+    half = _terms(accel_jump=0.5 * a_ref)["smoothness"]
     assert half == pytest.approx(-0.5 * CFG.reward.smoothness)
-    capped = reward_terms(_outcome(accel_jump=50 * a_ref), CFG)["smoothness"]
+    capped = _terms(accel_jump=50 * a_ref)["smoothness"]
     assert capped == pytest.approx(-CFG.reward.smoothness)
 
 
 @pytest.mark.parametrize("kind", ["collision", "leader_lost"])
 def test_terminal_steps_lose_alive_and_tracking_and_pay_the_penalty(kind: str) -> None:
-    r = reward_terms(_outcome(**{kind: True}), CFG)
+    r = _terms(**{kind: True})
     assert r["alive"] == 0.0 and r["tracking"] == 0.0
     assert r[kind] == -getattr(CFG.reward, kind)
 
@@ -54,5 +95,12 @@ def test_terminal_steps_lose_alive_and_tracking_and_pay_the_penalty(kind: str) -
 def test_worst_non_terminal_step_is_not_negative_with_any_valid_weights() -> None:
     w = RewardWeights(alive=0.5, rejection=0.3, stop=0.15, smoothness=0.05)
     cfg = LeaderFollowConfig(reward=w)
-    worst = _outcome(distance=100.0, rejected=True, at_rest=True, accel_jump=10.0)
-    assert sum(reward_terms(worst, cfg).values()) >= 0.0
+    worst = _terms(cfg, distance=100.0, rejected=True, at_rest=True, accel_jump=10.0)
+    assert sum(worst.values()) >= 0.0
+
+
+def test_the_alive_invariant_names_every_per_step_penalty() -> None:
+    with pytest.raises(
+        ValueError, match=r"reward\.rejection \+ reward\.stop \+ reward\.smoothness"
+    ):
+        RewardWeights(alive=0.1, rejection=0.1, stop=0.1, smoothness=0.0)

@@ -1,4 +1,5 @@
-"""Vectorised queries against pymunk: lidar, line of sight, collides, the collision sweep."""
+"""Vectorised queries against pymunk: lidar, line of sight, collides, the collision sweep, and
+their edge cases (range limits, grazing passes, obstacles behind one another, scene changes)."""
 
 import math
 
@@ -257,3 +258,160 @@ def test_lidar_in_a_large_arena_with_far_walls() -> None:
         ranges, np.full(world.config.lidar_rays, world.config.lidar_range)
     )
     np.testing.assert_allclose(ranges, world.lidar_pymunk((30.0, 30.0), 0.0), atol=1e-6)
+
+
+L = 5.0  # default lidar range [m]
+
+
+def _scene(obstacles: list[Obstacle], start: tuple[float, float] = (1.0, 1.0)) -> World:
+    world = World(level=1)
+    world.reset(np.random.default_rng(0), robot_start=start, obstacles=obstacles)
+    return world
+
+
+# -- edge cases: lidar at the range limit -----------------------------------------------------------------
+@pytest.mark.parametrize("delta", [-1e-3, 1e-3])
+@pytest.mark.parametrize("kind", ["circle", "box", "wall"])
+def test_lidar_obstacle_just_inside_or_outside_the_range(kind: str, delta: float) -> None:
+    """Ray 0 from (3, 8) along +x meets the obstacle's near side at L + delta."""
+    near_side = 3.0 + L + delta
+    if kind == "circle":
+        ob = Obstacle("circle", (near_side + 0.5, 8.0), 0.0, (1.0, 1.0))
+    elif kind == "box":
+        ob = Obstacle("box", (near_side + 0.3, 8.0), 0.0, (0.6, 0.6))
+    else:  # a wall pointing away from the robot: its round end cap is met first
+        ob = Obstacle("wall", (near_side + 0.1 + 1.0, 8.0), 0.0, (2.0, 0.2))
+    world = _scene([ob])
+    ranges = world.lidar((3.0, 8.0), 0.0)
+    expected = L + delta if delta < 0 else L
+    assert ranges[0] == pytest.approx(expected, abs=1e-9)
+    np.testing.assert_allclose(ranges, world.lidar_pymunk((3.0, 8.0), 0.0), rtol=0.0, atol=1e-6)
+
+
+def test_lidar_rays_grazing_bounding_circles_and_far_ends_agree_with_pymunk() -> None:
+    """Obstacles whose bounding circles reach into the range while the obstacles themselves
+    barely do (or do not), seen from many positions and headings around them."""
+    obstacles = [
+        Obstacle("box", (9.0, 8.0), math.pi / 4, (1.2, 1.2)),  # corner pointing at the robot
+        Obstacle("wall", (12.5, 11.0), 0.6, (4.0, 0.2)),  # only an end within reach
+        Obstacle("circle", (4.0, 13.6), 0.0, (1.0, 1.0)),
+        Obstacle("wall", (3.0, 3.0), -0.3, (3.5, 0.3)),
+    ]
+    world = _scene(obstacles, start=(5.0, 8.0))
+    rng = np.random.default_rng(5)
+    n = 0
+    for ring in (4.0, 5.0, 5.6, 6.2):  # distances around the range from the box's centre
+        for phi in np.linspace(0.0, 2.0 * math.pi, 9, endpoint=False):
+            p = np.array([9.0 + ring * math.cos(phi), 8.0 + ring * math.sin(phi)])
+            if not (0.05 < p[0] < 15.95 and 0.05 < p[1] < 15.95) or world.clearance(p) <= 1e-3:
+                continue
+            heading = float(rng.uniform(-math.pi, math.pi))
+            np.testing.assert_allclose(
+                world.lidar(p, heading), world.lidar_pymunk(p, heading), rtol=0.0, atol=1e-6
+            )
+            n += 1
+    assert n > 20
+
+
+@pytest.mark.parametrize("far_first", [False, True])
+def test_lidar_nearer_obstacle_wins_whatever_the_order(far_first: bool) -> None:
+    """Ray 0 from (3, 8) along +x meets a disc at 1.5 m, then a box at 3 m (both in reach); a
+    disc behind the robot is in reach but not on any forward ray's way."""
+    near = Obstacle("circle", (5.0, 8.0), 0.0, (1.0, 1.0))  # near side at x = 4.5
+    far = Obstacle("box", (6.5, 8.0), 0.0, (1.0, 3.0))  # near face at x = 6
+    behind = Obstacle("circle", (1.5, 8.0), 0.0, (0.6, 0.6))
+    obstacles = [far, behind, near] if far_first else [near, behind, far]
+    world = _scene(obstacles, start=(3.0, 12.0))
+    ranges = world.lidar((3.0, 8.0), 0.0)
+    assert ranges[0] == pytest.approx(1.5, abs=1e-12)
+    assert ranges[16] == pytest.approx(1.5 - 0.3, abs=1e-12)  # ray 16 points back at "behind"
+    np.testing.assert_allclose(ranges, world.lidar_pymunk((3.0, 8.0), 0.0), rtol=0.0, atol=1e-6)
+
+
+# -- sweeps and sight lines grazing an obstacle -----------------------------------------------------
+@pytest.mark.parametrize("offset", [-2e-3, 2e-3, 0.05, 0.4])
+@pytest.mark.parametrize("bend", [0.0, 0.02])
+def test_sweep_passing_a_disc_at_the_contact_distance(offset: float, bend: float) -> None:
+    """A pass whose closest approach is about robot_radius + offset from the disc (straight, or
+    slightly curved so the chords' radius inflation is at work): the bounding-circle cull may
+    not skip it, the verdicts match pymunk, the batch and the exact contact distance."""
+    disc = Obstacle("circle", (8.0, 8.0), 0.0, (1.0, 1.0))
+    world = _scene([disc])
+    r, tol = world.robot_radius, world.config.sweep_tolerance
+    y = 8.0 + 0.5 + r + offset
+    c = np.array(
+        [[6.0, y + 2.0 * bend], [1.0, -2.0 * bend], [0.0, 0.5 * bend]]
+    )  # closest at t = 2, x = 8
+    seg = PolySegment(0.0, 4.0, c)
+    assert seg.position(2.0)[1] == pytest.approx(y)
+    hit = world.sweep(seg)
+    ref = world.sweep_pymunk(seg)
+    assert (hit is None) == (ref is None)
+    if offset < 0:
+        assert hit is not None and hit.what == "circle"
+    if offset > tol:  # the radius inflation never exceeds sweep_tolerance
+        assert hit is None
+    assert world.sweep_batch(seg.coeffs[None], 0.0, 4.0)[0] == (math.inf if hit is None else hit.t)
+
+
+@pytest.mark.parametrize("offset", [-1e-4, 1e-4])
+def test_line_of_sight_grazing_a_box(offset: float) -> None:
+    box = Obstacle("box", (8.0, 8.0), 0.0, (1.0, 1.0))  # top face at y = 8.5
+    world = _scene([box])
+    a, b = (7.0, 8.5 + offset), (9.0, 8.5 + offset)
+    assert world.line_of_sight(a, b) == world.line_of_sight_pymunk(a, b) == (offset > 0)
+    assert world.line_of_sight((2.0, 2.0), (2.5, 2.2))  # well clear of the box
+
+
+def test_line_of_sight_past_a_bounding_circle_and_through_it() -> None:
+    """Diagonal sight lines whose box contains a disc (so the grid cannot decide) while the line
+    itself passes the disc's bounding circle, or crosses it and the disc, or crosses only the
+    bounding circle of a rotated box (its corner region): verdicts as pymunk's."""
+    disc = Obstacle("circle", (8.0, 8.0), 0.0, (1.0, 1.0))
+    box = Obstacle("box", (4.0, 12.0), math.pi / 4, (1.0, 1.0))  # bounding radius 0.707
+    world = _scene([disc, box])
+    cases = [
+        ((6.0, 9.0), (9.0, 12.0), True),  # passes 0.5 + ~0.2 above the disc
+        ((6.0, 6.0), (10.0, 10.0), False),  # through the disc's centre
+        ((7.0, 8.5), (9.0, 8.5), False),  # tangent to the disc (touching blocks)
+    ]
+    # parallel to the box's upper-right edge (0.5 m from its centre), 0.6 m out (inside the
+    # bounding circle, clear of the box) and 0.45 m out (through the box)
+    n, u = np.array([1.0, 1.0]) / math.sqrt(2.0), np.array([1.0, -1.0]) / math.sqrt(2.0)
+    for off, expected in ((0.6, True), (0.45, False)):
+        p = np.array([4.0, 12.0]) + off * n
+        cases.append((tuple(p - 0.4 * u), tuple(p + 0.4 * u), expected))
+    for a, b, expected in cases:
+        assert world.line_of_sight(a, b) == world.line_of_sight_pymunk(a, b) == expected, (a, b)
+        assert world.line_of_sight(b, a) == expected
+
+
+def test_leader_contact_touching_and_empty() -> None:
+    world = _scene([])
+    reach = world.config.robot_radius + world.config.leader_radius
+    lp = world.leader.position
+    assert world.leader_contact(lp + np.array([reach, 0.0]))  # touching counts
+    assert not world.leader_contact(lp + np.array([reach + 1e-9, 0.0]))
+    assert not world.leader_contact(np.zeros((0, 2)), np.zeros((0, 2)))
+    with pytest.raises(ValueError, match="leader_positions"):
+        world.leader_contact(np.zeros((3, 2)), np.zeros((2, 2)))
+
+
+# -- queries follow the scene ------------------------------------------------------------------------
+_LAYOUT_A = [Obstacle("circle", (5.0, 3.0), 0.0, (1.0, 1.0))]
+_LAYOUT_B = [Obstacle("circle", (3.0, 5.5), 0.0, (1.0, 1.0))]
+
+
+def test_queries_answer_for_the_current_scene_and_return_fresh_arrays() -> None:
+    """After a reset to another layout the lidar and the sight line see the new obstacles (as a
+    fresh world does, bit for bit); a returned lidar array is the caller's."""
+    world = _scene(_LAYOUT_A)
+    p, a, b = (3.0, 3.0), (3.0, 3.0), (7.0, 3.0)  # a -> b crosses the disc of layout A only
+    first = world.lidar(p, 0.3)
+    first[:] = -1.0  # the caller's array: changing it changes no later answer
+    assert world.lidar(p, 0.3).tobytes() == _scene(_LAYOUT_A).lidar(p, 0.3).tobytes()
+    assert world.line_of_sight(a, b) is False
+    world.reset(np.random.default_rng(0), robot_start=(1.0, 1.0), obstacles=_LAYOUT_B)
+    assert world.lidar(p, 0.3).tobytes() == _scene(_LAYOUT_B).lidar(p, 0.3).tobytes()
+    assert world.line_of_sight(a, b) is True
+    assert world.line_of_sight(a, b) == world.line_of_sight_pymunk(a, b)

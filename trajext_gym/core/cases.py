@@ -5,12 +5,12 @@
   returned NONE), the restart segments of Eqs. 29 and 31 (``PolySegment`` at ``t0 = 10`` s,
   coefficients in local time ``tau = t - 10``), the expected end point and time span.
 * ``"case3-1.05"``: Case 3 with the literal ``[1.05, 0]`` of the text, which does not reach the
-  stated end point ``[1.55, 0]`` (it overshoots to x ~ 1.30 and reverses; ``shared/PAPER_NOTES.md``,
+  stated end point ``[1.55, 0]`` (it overshoots to x ~ 1.30 and reverses; ``docs/method.md``,
   "The cases").
 
 :func:`run_case` replays a case with an :class:`~trajext_gym.core.solver.ExtensionSolver` and no
 restriction check: the paper's own Cases 2 and 4 exceed its curvature limit ``Cmax = 5`` while
-moving (PAPER_NOTES, "CheckRestrictions"), so they are unchecked replays, not check fixtures.
+moving (``docs/method.md``, "CheckRestrictions"), so they are unchecked replays, not check fixtures.
 
 Timeline of a replay (Algorithm 1 with decisions every ``dt``): a phase starts with its initial
 segment at ``t0``; at each decision time ``t = current.t0 + dt`` the next designated waypoint gives

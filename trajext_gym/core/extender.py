@@ -1,6 +1,6 @@
 """Algorithm 1 of the paper (iterative trajectory extension) as a state machine.
 
-See :class:`TrajectoryExtender`. Segment-local time throughout (``shared/PAPER_NOTES.md``).
+See :class:`TrajectoryExtender`. Segment-local time throughout (``docs/method.md``, "Local time").
 """
 
 from __future__ import annotations
@@ -60,11 +60,6 @@ class ExtenderState(enum.Enum):
 
     EXECUTE = "execute"
     STOP = "stop"
-
-
-# module-level aliases: ``ExtenderState.STOP`` costs an Enum class attribute lookup (~0.15 µs)
-_EXECUTE = ExtenderState.EXECUTE
-_STOP = ExtenderState.STOP
 
 
 @dataclass(frozen=True)
@@ -139,45 +134,6 @@ class ExtensionResult:
     candidates: int = 0
 
 
-_new = object.__new__
-
-
-def _evaluation(
-    ok: bool, segment: PolySegment | None, check: CheckResult | None, violations: tuple[str, ...]
-) -> Evaluation:
-    """``Evaluation(ok, segment, check, violations)`` without the frozen dataclass's per-field
-    ``object.__setattr__`` (the hot path builds one per decision; the same object)."""
-    e = _new(Evaluation)
-    d = e.__dict__
-    d["ok"] = ok
-    d["segment"] = segment
-    d["check"] = check
-    d["violations"] = violations
-    return e
-
-
-def _result(
-    accepted: bool,
-    state: ExtenderState,
-    segment: PolySegment | None,
-    evaluation: Evaluation | None,
-    reason: str,
-    t: float,
-    candidates: int,
-) -> ExtensionResult:
-    """``ExtensionResult(...)`` built as :func:`_evaluation` builds an ``Evaluation``."""
-    r = _new(ExtensionResult)
-    d = r.__dict__
-    d["accepted"] = accepted
-    d["state"] = state
-    d["segment"] = segment
-    d["evaluation"] = evaluation
-    d["reason"] = reason
-    d["t"] = t
-    d["candidates"] = candidates
-    return r
-
-
 def _end_xy(segment: PolySegment) -> tuple[float, float]:
     """``segment.end_position`` as two floats by scalar Horner (the same float operations, in
     the same order, as :func:`~trajext_gym.core.polynomial.polyval_local`: bit-identical,
@@ -189,11 +145,6 @@ def _end_xy(segment: PolySegment) -> tuple[float, float]:
         x = x * tau + cx
         y = y * tau + cy
     return x, y
-
-
-def _end_position(segment: PolySegment) -> FloatArray:
-    """``segment.end_position`` (bit-identical) as an array; see :func:`_end_xy`."""
-    return np.array(_end_xy(segment))
 
 
 class TrajectoryExtender:
@@ -273,7 +224,7 @@ class TrajectoryExtender:
             self._check_phase_segment(initial_segment, "initial_segment")
             self._current = initial_segment
             self._trajectory.append(initial_segment)
-            self._state = _EXECUTE
+            self._state = ExtenderState.EXECUTE
             self._t = initial_segment.t0 + solver.dt
             self._origin = initial_segment.t0
             self._set_rest(_end_xy(initial_segment))
@@ -283,7 +234,7 @@ class TrajectoryExtender:
                 raise ValueError(f"t0 must be finite, got {t0}")
             self._set_rest(_waypoint_xy(start_position, "start_position"))  # type: ignore[arg-type]
             self._current = None
-            self._state = _STOP
+            self._state = ExtenderState.STOP
             self._t = t0
             self._origin = t0
 
@@ -336,7 +287,7 @@ class TrajectoryExtender:
     @property
     def at_rest(self) -> bool:
         """In STOP and the stop point is reached at the current decision time."""
-        if self._state is not _STOP:
+        if self._state is not ExtenderState.STOP:
             return False
         cur = self._current
         return self._t >= (self._origin if cur is None else cur.t_end) - _TIME_TOL
@@ -384,11 +335,9 @@ class TrajectoryExtender:
     def _evaluate_segment(self, segment: PolySegment) -> Evaluation:
         check = self._restrictions.check(segment)
         if not check.ok:
-            return _evaluation(False, segment, check, check.violations)
-        if self._validator is None:
-            return _evaluation(True, segment, check, ())
-        failed = tuple(self._validator(segment))
-        return _evaluation(not failed, segment, check, failed)
+            return Evaluation(False, segment, check, check.violations)
+        failed = self._validate(segment)
+        return Evaluation(not failed, segment, check, failed)
 
     def evaluate(self, waypoint: ArrayLike) -> Evaluation:
         """The candidate for ``waypoint`` at the current decision time and its verdict.
@@ -396,21 +345,14 @@ class TrajectoryExtender:
         No state change. Raises ``ValueError`` for a non-finite or mis-shaped waypoint.
         """
         w = _waypoint_xy(waypoint)
-        if self._state is _EXECUTE:
+        if self._state is ExtenderState.EXECUTE:
             assert self._current is not None
-            cand = self._solver.next_segment(self._current, w)
+            cand = self._solver._next_segment(self._current, *w)
         elif self.at_rest:
-            cand = self._solver.restart_segment(self._rest_xy, w, self._t)
+            cand = self._solver._restart_segment(self._rest_xy, w, self._t)
         else:
-            return _evaluation(False, None, None, ("coasting",))
-        # _evaluate_segment(cand), inlined (one call less on the hot path)
-        check = self._restrictions.check(cand)
-        if not check.ok:
-            return _evaluation(False, cand, check, check.violations)
-        if self._validator is None:
-            return _evaluation(True, cand, check, ())
-        failed = tuple(self._validator(cand))
-        return _evaluation(not failed, cand, check, failed)
+            return Evaluation(False, None, None, ("coasting",))
+        return self._evaluate_segment(cand)
 
     def evaluate_batch(self, waypoints: ArrayLike) -> BatchEvaluation:
         """Candidates and verdicts for ``waypoints (K, 2)`` in one vectorised call; no state change."""
@@ -422,7 +364,7 @@ class TrajectoryExtender:
             raise ValueError(f"waypoints must be finite; rows {bad[:10].tolist()} are not")
         k = w.shape[0]
         duration = self._solver.duration
-        if self._state is _EXECUTE:
+        if self._state is ExtenderState.EXECUTE:
             assert self._current is not None
             coeffs = self._solver.next_coeffs_batch(self._current.coeffs, w)
         elif self.at_rest:
@@ -470,15 +412,15 @@ class TrajectoryExtender:
         tr.cut_and_append(t_j, segment)
         self._current = segment
         self._rest_xy = _end_xy(segment)
-        self._state = _EXECUTE
+        self._state = ExtenderState.EXECUTE
         self._k = 0 if restart else self._k + 1
 
     def _decide(self, evaluation: Evaluation | None, candidates: int) -> ExtensionResult:
         """Apply one decision at ``self._t`` and advance the decision time by ``dt``."""
         t = self._t
-        was_executing = self._state is _EXECUTE
+        was_executing = self._state is ExtenderState.EXECUTE
         if evaluation is None:
-            self._state = _STOP
+            self._state = ExtenderState.STOP
             reason = "none"
             result_seg = None
             accepted = False
@@ -489,10 +431,10 @@ class TrajectoryExtender:
             reason = "extended" if was_executing else "restarted"
             result_seg, accepted = evaluation.segment, True
         else:
-            self._state = _STOP
+            self._state = ExtenderState.STOP
             reason, result_seg, accepted = "rejected", None, False
         self._t = t + self._solver.dt
-        return _result(accepted, self._state, result_seg, evaluation, reason, t, candidates)
+        return ExtensionResult(accepted, self._state, result_seg, evaluation, reason, t, candidates)
 
     def extend(self, waypoint: ArrayLike | None) -> ExtensionResult:
         """One decision: extend with ``waypoint`` (or restart from rest when stopped).
@@ -526,7 +468,7 @@ class TrajectoryExtender:
             raise ValueError(f"max_candidates must be >= 1, got {max_candidates}")
         if time_budget is not None and not (math.isfinite(time_budget) and time_budget > 0.0):
             raise ValueError(f"time_budget must be finite and > 0 [s], got {time_budget!r}")
-        if self._state is _STOP and not self.at_rest:
+        if self._state is ExtenderState.STOP and not self.at_rest:
             return self._decide(Evaluation(False, None, None, ("coasting",)), 0)
         start = time.perf_counter()
         last: Evaluation | None = None

@@ -2,7 +2,7 @@
 
 A :class:`PolySegment` is a planar polynomial ``f(t) = sum_i c_i (t - t0)^i`` valid on
 ``[t0, t0 + duration]``; coefficients are stored in powers of the *local* time ``tau = t - t0``
-(see ``shared/PAPER_NOTES.md``: the paper's equations only make sense in local time, and local time
+(see ``docs/method.md``, "Local time": the paper's equations only make sense in local time, and local time
 keeps the constraint system identical for every extension step).
 
 A :class:`PiecewiseTrajectory` is the trajectory the robot actually drives: each committed

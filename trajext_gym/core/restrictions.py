@@ -1,4 +1,4 @@
-"""CheckRestrictions (paper Eqs. 22–25) in the practical form of ``shared/PAPER_NOTES.md``.
+"""CheckRestrictions (paper Eqs. 22–25) in the practical form of ``docs/method.md``, "CheckRestrictions".
 
 A candidate segment is *qualified* when, over the whole checked interval:
 
@@ -131,20 +131,15 @@ class CheckResult:
     speed_error_bound: float = 0.0
 
 
-_new = object.__new__
-
-
 def _result(
     code: int,
     values: tuple[float, float, float, float],
     limits: tuple[tuple[int, str, float], ...],
     bound: float,
 ) -> CheckResult:
-    """A :class:`CheckResult` from violation bits ``code``, the four maxima and the active
-    ``(index, name, limit)`` triples, without the dataclass ``__init__`` (one ``__dict__``
-    update instead of one frozen ``__setattr__`` per field)."""
-    res = _new(CheckResult)
-    res.__dict__.update(
+    """The :class:`CheckResult` of violation bits ``code``, the four maxima and the active
+    ``(index, name, limit)`` triples (one builder for the single and the batched checks)."""
+    return CheckResult(
         ok=code == 0,
         max_speed=values[0],
         max_curvature=values[1],
@@ -154,7 +149,6 @@ def _result(
         margins={name: limit - values[i] for i, name, limit in limits},
         speed_error_bound=bound,
     )
-    return res
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The extension solver: the next trajectory segment as an affine map of the previous one.
 
-Kawabata (2016), Eqs. 5-21, read in segment-local time (``shared/PAPER_NOTES.md``, "Read it in
-segment-local time"). Let ``prev`` be the current segment in its local time ``sigma`` and the next
+Kawabata (2016), Eqs. 5-21, read in segment-local time (``docs/method.md``, "Local time" and
+"Conditioning"). Let ``prev`` be the current segment in its local time ``sigma`` and the next
 segment ``f`` in its own local time ``tau = sigma - dt`` (it starts at the junction, ``prev``'s
 ``sigma = dt``). The next segment satisfies, per axis:
 
@@ -172,10 +172,6 @@ def _affine_restart(
 
 def _as_xy(waypoint: ArrayLike, what: str = "waypoint") -> tuple[float, float]:
     """A finite ``(2,)`` point as two floats (``ValueError`` naming ``what`` otherwise)."""
-    if type(waypoint) is tuple and len(waypoint) == 2:  # fast path: a pair of floats
-        x, y = waypoint
-        if type(x) is float and type(y) is float and math.isfinite(x) and math.isfinite(y):
-            return x, y
     w = np.asarray(waypoint, dtype=np.float64)
     if w.shape != (2,):
         raise ValueError(f"{what} must have shape (2,), got {w.shape}")
@@ -425,7 +421,12 @@ class ExtensionSolver:
             raise ValueError(
                 f"previous segment lasts {segment.duration:g} s < m*dt = {self.duration:g} s"
             )
-        wx, wy = _as_xy(waypoint)
+        return self._next_segment(segment, *_as_xy(waypoint))
+
+    def _next_segment(self, segment: PolySegment, wx: float, wy: float) -> PolySegment:
+        """:meth:`next_segment` once its arguments are checked (the extender checks them where
+        they enter it, so they are checked once)."""
+        c = segment.coeffs
         out = np.empty((self.n + 1, 2))
         if not _affine_next(self._Gk, self._gk, c, wx, wy, out):
             self._check_result(out, c, np.array((wx, wy)))
@@ -458,9 +459,14 @@ class ExtensionSolver:
         if not math.isfinite(t0):
             raise ValueError(f"t0 must be finite, got {t0}")
         px, py = _as_xy(position, "position")
-        wx, wy = _as_xy(waypoint)
+        return self._restart_segment((px, py), _as_xy(waypoint), t0)
+
+    def _restart_segment(
+        self, position: tuple[float, float], waypoint: tuple[float, float], t0: float
+    ) -> PolySegment:
+        """:meth:`restart_segment` once its arguments are checked (see :meth:`_next_segment`)."""
         out = np.empty((self.n + 1, 2))
-        _affine_restart(self._rk_pos, self._rk_wp, px, py, wx, wy, out)
+        _affine_restart(self._rk_pos, self._rk_wp, *position, *waypoint, out)
         return PolySegment._trusted(t0, self.duration, out)
 
 
@@ -469,7 +475,7 @@ def literal_matrix(k: int, n: int = 5, m: int = 2, dt: float = 2.0) -> FloatArra
     """Eq. 20's ``D`` (per axis, ``(m+3, n)``) built from absolute times for step ``k``.
 
     Rows: positions at ``(k+1) dt .. (k+m+1) dt`` (powers 1..n), then the velocities at
-    ``(k+1) dt`` and ``(k+m+1) dt`` (the ``i tau^(i-1)`` reading of PAPER_NOTES).
+    ``(k+1) dt`` and ``(k+m+1) dt`` (the ``i tau^(i-1)`` reading of docs/method.md, "Departures").
     """
     times = [(k + j) * dt for j in range(1, m + 2)]
     rows = [_value_row(n, t)[1:] for t in times]

@@ -61,40 +61,48 @@ def _boolean(name: str, value: Any) -> None:
         raise ValueError(f"{name} must be a bool, got {show(value)}")
 
 
+def _weight(default: float, kind: str) -> Any:
+    """A reward weight field; ``kind`` is ``"bonus"`` (earned on non-terminal steps),
+    ``"penalty"`` (paid on any step) or ``"terminal"`` (paid on the terminal step)."""
+    return field(default=default, metadata={"kind": kind})
+
+
 @dataclass(frozen=True)
 class RewardWeights:
-    """Weights of the named reward terms (all in [0, 1e6]; penalties are subtracted).
+    """Weights of the named reward terms (all in [0, 1e6]), one field per term.
 
-    The per-step reward is ``alive + tracking*track - rejection*[rejected] - stop*[stopped]
-    - smoothness*jump`` where ``track`` and ``jump`` lie in [0, 1]; terminal steps add
-    ``-collision`` or ``-leader_lost``. Validation requires ``alive >= rejection + stop +
-    smoothness`` so that every non-terminal step earns >= 0: ending the episode by crashing or
-    losing the leader is then never better than carrying on (DESIGN.md pitfalls).
+    ``info["rewards"][k] = w_k · term_k`` with the unweighted terms of
+    :func:`trajext_gym.envs.reward.unweighted_terms` (bonuses in [0, 1], penalties in [-1, 0]);
+    the step reward is their sum. Validation requires ``alive >=`` the sum of the ``"penalty"``
+    weights (``rejection + stop + smoothness``) so that every non-terminal step earns >= 0:
+    ending the episode by crashing or losing the leader is then never better than carrying on.
     """
 
-    alive: float = 0.3
+    alive: float = _weight(0.3, "bonus")
     """Per-step bonus for a step that does not terminate [reward units]."""
-    tracking: float = 1.0
+    tracking: float = _weight(1.0, "bonus")
     """Weight of the follow-distance tracking term, itself in [0, 1]."""
-    rejection: float = 0.1
+    rejection: float = _weight(0.1, "penalty")
     """Penalty when the designated waypoint is rejected (restrictions or sweep)."""
-    stop: float = 0.1
+    stop: float = _weight(0.1, "penalty")
     """Penalty per step spent at rest (STOP state, current segment run out) while the leader moves."""
-    smoothness: float = 0.05
+    smoothness: float = _weight(0.05, "penalty")
     """Penalty weight on the acceleration jump at an accepted junction, normalised to [0, 1]."""
-    collision: float = 10.0
+    collision: float = _weight(10.0, "terminal")
     """Terminal penalty for a collision with an obstacle, the arena wall or the leader."""
-    leader_lost: float = 10.0
+    leader_lost: float = _weight(10.0, "terminal")
     """Terminal penalty when the leader is lost (too far or out of sight too long)."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = real_in(f"reward.{f.name}", getattr(self, f.name), 0.0, MAX_REWARD_WEIGHT)
             object.__setattr__(self, f.name, value)
-        if self.alive + 1e-12 < self.rejection + self.stop + self.smoothness:
+        penalties = [f.name for f in fields(self) if f.metadata["kind"] == "penalty"]
+        worst = sum(getattr(self, name) for name in penalties)
+        if self.alive + 1e-12 < worst:
+            names = " + ".join(f"reward.{name}" for name in penalties)
             raise ValueError(
-                "reward.alive must be >= reward.rejection + reward.stop + reward.smoothness "
-                f"(got {self.alive} < {self.rejection + self.stop + self.smoothness}) so that a "
+                f"reward.alive must be >= {names} (got {self.alive} < {worst}) so that a "
                 "non-terminal step is never worse than ending the episode"
             )
 
@@ -121,7 +129,7 @@ class LeaderFollowConfig:
     """All parameters of :class:`~trajext_gym.envs.leader_follow.LeaderFollowEnv`.
 
     Trajectory method (the paper's notation): ``dt`` = Δt, ``m``, ``n``; restrictions ``v_max``,
-    ``c_max`` (Eqs. 22–25, applied as in PAPER_NOTES.md: curvature only where speed > ``v_curv``,
+    ``c_max`` (Eqs. 22–25, applied as in docs/method.md, "CheckRestrictions": curvature only where speed > ``v_curv``,
     turn rate <= ``omega_max``).
     """
 

@@ -8,23 +8,36 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass, field
-from typing import Any, SupportsFloat
+from typing import Any, NamedTuple, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-from trajext_gym.core.extender import BatchEvaluation, ExtenderState, TrajectoryExtender
+from trajext_gym.core.extender import (
+    BatchEvaluation,
+    ExtenderState,
+    ExtensionResult,
+    TrajectoryExtender,
+)
 from trajext_gym.core.polynomial import PolySegment, held_path
 from trajext_gym.core.restrictions import LIMIT_NAMES, CheckResult, Restrictions
 from trajext_gym.core.solver import ExtensionSolver
 from trajext_gym.envs.config import LeaderFollowConfig
 from trajext_gym.envs.observation import ObservationCodec
-from trajext_gym.envs.reward import step_reward_terms
+from trajext_gym.envs.render import Renderer
+from trajext_gym.envs.reward import REWARD_TERMS, unweighted_terms, weighted_terms
 from trajext_gym.world.world import SweepHit, World
 
-__all__ = ["VIOLATION_NAMES", "EnvState", "LeaderFollowEnv", "WaypointBatchCheck", "WaypointCheck"]
+__all__ = [
+    "VIOLATION_NAMES",
+    "EnvState",
+    "LastStep",
+    "LeaderFollowEnv",
+    "WaypointBatchCheck",
+    "WaypointCheck",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -34,9 +47,6 @@ and ``"coasting"`` (STOP state but the robot has not reached its stop point yet,
 no restart is possible before it stands still; reported by the what-if checks only — ``step``
 flags it as ``info["coasting"]`` and does not count it as a rejection)."""
 
-_STOP = ExtenderState.STOP  # (Enum attribute lookup, Enum.name and Enum hashing are slow)
-_STOP_NAME = _STOP.name  # info["state"]
-_EXECUTE_NAME = ExtenderState.EXECUTE.name
 _HEADING_SPEED = 1e-3  # m/s: below this the velocity direction is not trusted as the heading
 
 
@@ -112,26 +122,74 @@ class WaypointBatchCheck:
         )
 
 
+class LastStep(NamedTuple):
+    """What the last :meth:`LeaderFollowEnv.step` did, as one immutable record.
+
+    ``env.unwrapped.last_step``; after a reset, a neutral record (nothing designated, the
+    sensing at the start). The renderer draws from it and the observation takes
+    ``prev_action``, ``prev_rejected``, ``leader_visible`` and ``lidar`` from it; most ``info``
+    entries are its fields. (A ``NamedTuple``: immutable, and built in a third of a frozen
+    dataclass's time, once per step.)
+
+    Attributes:
+        action: the clipped action, ``(action_dim,)`` (zeros after a reset).
+        waypoint: the designated waypoint, world frame [m] (the anchor for a NONE action or
+            after a reset).
+        accepted: the waypoint was accepted (a new segment was committed).
+        rejected: the waypoint was rejected (``info["restriction_failed"]``).
+        failed_checks: names from :data:`VIOLATION_NAMES` of the failed checks; empty unless
+            rejected (``info["failed_restrictions"]``).
+        rejected_segment: the rejected candidate segment (None unless rejected).
+        voluntary_stop: the action was a NONE (``stop_action=True`` only).
+        coasting: STOP but still driving to the stop point: no candidate existed (m > 2 only).
+        collision_with: ``""`` or what the robot touched (``"leader"``, ``"box"``, ...).
+        distance_to_leader: robot–leader centre distance at the end of the step [m].
+        leader_visible: the leader is in sight at the end of the step.
+        leader_lost: the leader is lost (too far or out of sight too long).
+        leader_seen_position: where the leader was last seen, world frame [m].
+        lidar: lidar ranges [m] at the end of the step, ray 0 along the heading.
+        rewards: the weighted reward terms (``info["rewards"]``; all 0.0 after a reset).
+    """
+
+    action: FloatArray
+    waypoint: FloatArray
+    accepted: bool
+    rejected: bool
+    failed_checks: tuple[str, ...]
+    rejected_segment: PolySegment | None
+    voluntary_stop: bool
+    coasting: bool
+    collision_with: str
+    distance_to_leader: float
+    leader_visible: bool
+    leader_lost: bool
+    leader_seen_position: FloatArray
+    lidar: FloatArray
+    rewards: dict[str, float]
+
+    @property
+    def collision(self) -> bool:
+        """The robot touched something during the step."""
+        return self.collision_with != ""
+
+    @property
+    def terminated(self) -> bool:
+        """The step ended the episode (a collision or the leader lost)."""
+        return self.collision_with != "" or self.leader_lost
+
+
 #: the per-episode attributes of LeaderFollowEnv a snapshot covers, besides the world, the
 #: extender and the generator (everything ``reset``/``step`` assign; ``_reset_state`` lists them)
 _EPISODE_ATTRS: tuple[str, ...] = (
     "_heading",
-    "_prev_action",
-    "_prev_rejected",
-    "_err_sum",
-    "_n_steps",
-    "_last_waypoint",
-    "_last_rejected",
-    "_last_accepted",
-    "_last_failed",
-    "_last_collision",
-    "_lidar",
     "_pos",
     "_vel",
     "_seen_position",
     "_seen_velocity",
     "_seen_time",
-    "_visible",
+    "_err_sum",
+    "_n_steps",
+    "_last_step",
 )
 #: the World attributes holding its pymunk scene, built together at ``World.reset`` (the space
 #: with the walls, the obstacles and the two kinematic bodies; the shape -> obstacle map); they
@@ -272,14 +330,16 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Rewards
 
-    Named terms, weighted by ``reward=RewardWeights(...)``, all reported in ``info["rewards"]``
-    every step (their sum is the reward): ``alive`` (+0.3 per non-terminal step), ``tracking``
-    (+exp(−(d − follow_distance)² / 2σ²) ∈ [0, 1], d the robot–leader distance, σ = 0.5 m),
-    ``rejection`` (−0.1), ``stop`` (−0.1 per step standing while the leader moves),
-    ``smoothness`` (−0.05 × the acceleration jump at the junction / (v_max/Δt), capped at 1),
-    ``collision`` (−10, terminal), ``leader_lost`` (−10, terminal). The weights are validated so
-    that ``alive ≥ rejection + stop + smoothness``: a non-terminal step earns ≥ 0 and a terminal
-    one only loses, so crashing or losing the leader is never better than carrying on.
+    Named terms (:mod:`trajext_gym.envs.reward`): each unweighted term lies in [-1, 1] and is
+    multiplied by its weight in ``reward=RewardWeights(...)``; ``info["rewards"]`` holds the
+    weighted terms every step and the reward is their sum, ``Σ w[k]·term[k]``. With the default
+    weights: ``alive`` (+0.3 per non-terminal step), ``tracking`` (+exp(−(d − follow_distance)² /
+    2σ²) ∈ [0, 1], d the robot–leader distance, σ = 0.5 m), ``rejection`` (−0.1), ``stop`` (−0.1
+    per step standing while the leader moves), ``smoothness`` (−0.05 × the acceleration jump at
+    the junction / (v_max/Δt), capped at 1), ``collision`` (−10, terminal), ``leader_lost`` (−10,
+    terminal). The weights are validated so that ``alive ≥ rejection + stop + smoothness``: a
+    non-terminal step earns ≥ 0 and a terminal one only loses, so crashing or losing the leader
+    is never better than carrying on.
 
     ## Starting State
 
@@ -303,7 +363,10 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     of the step), ``state`` ("EXECUTE" or "STOP"), ``collision`` (bool), ``collision_with`` ("" or "leader"/"box"/"wall"/"circle"/
     "arena"), ``leader_lost``, ``leader_visible``, ``distance_to_leader`` [m],
     ``distance_error`` [m], ``cost`` (1.0 on a rejection or collision, else 0.0), ``rewards``
-    (dict), ``waypoint`` (world frame [m]), ``t`` [s], ``is_success``.
+    (dict), ``waypoint`` (world frame [m]), ``t`` [s], ``is_success``. ``reset`` returns the
+    same keys with neutral values (nothing designated, no reward, the distance at the start),
+    as dataset recorders such as Minari's ``DataCollector`` expect. The same facts, as one
+    frozen record, are :attr:`last_step` (a :class:`LastStep`; the renderer draws from it).
 
     ## Arguments
 
@@ -320,7 +383,8 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     What-if queries (no state change), used by search heuristics: :meth:`check_waypoint` and the
     vectorised :meth:`check_waypoints`. Read-only inspection (plots, tests; a policy should use
     the observation): :attr:`world`, :attr:`extender` (its ``trajectory`` is the driven path),
-    :attr:`robot_position`, :attr:`heading`, :attr:`anchor`, :attr:`config`, :attr:`codec`.
+    :attr:`robot_position`, :attr:`heading`, :attr:`anchor`, :attr:`last_step`, :attr:`config`,
+    :attr:`codec`.
 
     Snapshots (for planning and research, not for training): :meth:`get_state` returns an
     :class:`EnvState`, a pickle-able opaque object, and :meth:`set_state` restores it, into this
@@ -361,31 +425,22 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.observation_space = spaces.Box(self.codec.low, self.codec.high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (cfg.action_dim,), dtype=np.float32)
         self._ext: TrajectoryExtender | None = None
-        self._heading = 0.0
-        self._renderer: Any = None
+        self._renderer: Renderer | None = None
         self._no_wps = np.zeros((0, 2))
         self._action_shape = (cfg.action_dim,)
         # (geometry, pristine copy of the world's pymunk scene) shared by the snapshots of one
         # scene (see get_state); not episode state
         self._snapshot_scene: tuple[Any, dict[str, Any]] | None = None
-        # per-episode state (set by _reset_state)
-        self._prev_action: FloatArray
-        self._prev_rejected: bool
-        self._err_sum: float
-        self._n_steps: int
-        self._last_waypoint: FloatArray | None
-        self._last_rejected: PolySegment | None
-        self._last_accepted: bool
-        self._last_failed: tuple[str, ...]
-        self._last_collision: str
-        self._lidar: FloatArray
-        self._pos: FloatArray
-        self._vel: FloatArray
-        self._seen_position: FloatArray
-        self._seen_velocity: FloatArray
-        self._seen_time: float
-        self._visible: bool
-        self._reset_state()
+        # per-episode state (_EPISODE_ATTRS; set by reset)
+        self._heading = 0.0  # heading of the robot frame [rad]
+        self._pos = np.zeros(2)  # robot position and velocity at the decision time
+        self._vel = np.zeros(2)
+        self._seen_position = np.zeros(2)  # the leader when last seen, and when
+        self._seen_velocity = np.zeros(2)
+        self._seen_time = 0.0
+        self._err_sum = 0.0  # sum of |distance - follow_distance| over the steps (is_success)
+        self._n_steps = 0
+        self._last_step = self._reset_record(np.zeros(cfg.world_config.lidar_rays))
 
     # ------------------------------------------------------------------------------------------
     # gymnasium API
@@ -396,32 +451,26 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """Rebuild the world from the seed; the robot starts at rest (STOP) facing the leader.
 
         ``options`` is not used: it must be None or empty (anything else raises ``ValueError``).
+        The info has the keys of ``step``'s, with neutral values (nothing designated yet).
         """
         if options:
             raise ValueError(f"reset options are not supported, got keys {sorted(options)}")
         super().reset(seed=seed)
-        self.world.reset(self.np_random)
-        p0 = self.world.robot_position
-        lp = self.world.leader.position
+        world = self.world
+        world.reset(self.np_random)
+        p0, leader = world.robot_position, world.leader
+        lp = leader.position
         self._heading = math.atan2(float(lp[1] - p0[1]), float(lp[0] - p0[0]))
-        validator = _SweepValidator(self.world) if self.config.collision_check else None
+        validator = _SweepValidator(world) if self.config.collision_check else None
         self._ext = TrajectoryExtender(
-            self.solver,
-            self.restrictions,
-            start_position=p0,
-            t0=0.0,
-            validator=validator,
+            self.solver, self.restrictions, start_position=p0, t0=0.0, validator=validator
         )
-        self._reset_state()
-        self._pos = p0.copy()
-        self._vel = np.zeros(2)
-        self._seen_position = lp.copy()
-        self._seen_velocity = self.world.leader.velocity.copy()
+        self._pos, self._vel = p0.copy(), np.zeros(2)
+        self._seen_position, self._seen_velocity = lp.copy(), leader.velocity.copy()
         self._seen_time = 0.0
-        self._visible = True
-        d = float(math.hypot(*(lp - p0)))
-        obs = self._observe(self._ext)
-        info = {"distance_to_leader": d, "leader_visible": True, "t": 0.0}
+        self._err_sum, self._n_steps = 0.0, 0
+        self._last_step = self._reset_record(world.lidar(self._pos, self._heading))
+        obs, info = self._observe(), self._info()
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -429,133 +478,47 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def step(
         self, action: ArrayLike
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
-        """Designate the next waypoint and simulate Δt (see the class docstring)."""
+        """Designate the next waypoint and simulate Δt (see the class docstring).
+
+        The stages, in order: Algorithm 1's decision (:meth:`_designate`), Δt of motion of the
+        robot and the leader (:meth:`_drive_and_walk`), sensing (:meth:`_sense`), the reward
+        terms (:meth:`_reward_terms`); the outcome is recorded in :attr:`last_step`, from which
+        the observation and ``info`` are read.
+        """
         ext = self._require()
         a = self._clip_values(action)
-        cfg = self.config
-        world = self.world
-        t0 = ext.t
-        prev_seg = ext.current_segment
-        stop_req = cfg.stop_action and a[2] > 0.0
-        violations: tuple[str, ...] = ()
-        if stop_req:
-            wx, wy = ext.stop_point
-            result = ext.extend(None)
-        else:
-            # waypoint = anchor + R(heading) · S · a[:2] (as _waypoint_xy, inlined)
-            c, s = math.cos(self._heading), math.sin(self._heading)
-            x, y = a[0] * cfg.action_scale, a[1] * cfg.action_scale
-            ax, ay = ext.stop_point
-            wx, wy = ax + c * x - s * y, ay + s * x + c * y
-            result = ext.extend((wx, wy))
-            ev = result.evaluation
-            if not result.accepted and ev is not None:
-                violations = tuple(ev.violations)
-        accepted = result.accepted
-        # coasting (STOP, m > 2, not yet at rest): no candidate exists, nothing was rejected
-        coasting = result.reason == "coasting"
-        if coasting:
-            violations = ()
-        rejected = not accepted and not stop_req and not coasting
-        t1 = t0 + cfg.dt
-
-        # smoothness: acceleration jump at the junction of an accepted segment
-        accel_jump = 0.0
-        if accepted and result.segment is not None:
-            ox, oy = (
-                self._acceleration(prev_seg, t0)
-                if prev_seg is not None and t0 < prev_seg.t_end
-                else (0.0, 0.0)
-            )
-            nx, ny = self._acceleration(result.segment, t0)
-            accel_jump = math.hypot(nx - ox, ny - oy)
-
-        # the leader walks Δt and yields to the robot, which drives its committed trajectory
-        times = world.leader_times(cfg.dt)
-        # the robot drives the current segment, then holds its end (see _drive)
-        seg = result.segment if accepted else prev_seg  # (= ext.current_segment)
-        if seg is None:
-            robot_path, v1 = self._drive(ext, times, t1)
-        else:
-            robot_path, v1 = held_path(seg.coeffs, seg.t0, seg.t_end, times, t1)
-        times, leader_path = world.step_leader(cfg.dt, self.np_random, robot_path=robot_path)
-        collision_with = ""
-        end_position = robot_path[-1]
-        if world.leader_contact(robot_path, leader_path):
-            collision_with = "leader"
-        if not cfg.collision_check:
-            hit = self._sweep_driven(t0, t1)
-            if hit is not None:
-                collision_with = hit.what
-                end_position = hit.point
-        world.set_robot(end_position)
-        collision = collision_with != ""
-
-        # sensing the leader
-        leader = world.leader
-        lp = leader.position
-        px, py = end_position.tolist()
-        lx, ly = lp.tolist()
-        dist = math.hypot(lx - px, ly - py)
-        visible = bool(dist <= cfg.sight_range and world.line_of_sight(end_position, lp))
-        self._visible = visible
-        if visible:
-            self._seen_position = lp.copy()
-            self._seen_velocity = leader.velocity.copy()
-            self._seen_time = t1
-        lost = dist > cfg.lost_distance or (t1 - self._seen_time) > cfg.lost_time
-
-        # heading for the next decision
-        self._pos = end_position.copy()
-        self._vel = v1
-        vx, vy = v1.tolist()
-        if math.hypot(vx, vy) > _HEADING_SPEED:
-            self._heading = math.atan2(vy, vx)
-
-        at_rest = ext.at_rest
-        rewards = step_reward_terms(
-            dist, rejected, at_rest, bool(leader.is_standing), accel_jump, collision, lost, cfg
-        )
-        reward = sum(rewards.values())  # (a float: all terms are floats)
-        terminated = collision or lost
-
-        err = abs(dist - cfg.follow_distance)
-        self._err_sum += err
+        t0, previous = ext.t, ext.current_segment
+        waypoint, result, stop = self._designate(ext, a)
+        coasting = result.reason == "coasting"  # no candidate existed: nothing was rejected
+        rejected = not (result.accepted or stop or coasting)
+        jump = self._acceleration_jump(previous, result, t0)
+        collision_with = self._drive_and_walk(ext, t0)
+        distance, visible, lost, lidar = self._sense(ext.t)
+        rewards = self._reward_terms(distance, rejected, jump, collision_with != "", lost)
+        self._err_sum += abs(distance - self.config.follow_distance)
         self._n_steps += 1
-        self._prev_action = np.array(a)
-        self._prev_rejected = rejected
-        self._last_waypoint = waypoint = np.array((wx, wy))
-        self._last_rejected = (
-            result.evaluation.segment if rejected and result.evaluation is not None else None
+        failed = result.evaluation if rejected else None
+        self._last_step = LastStep(
+            action=np.array(a),
+            waypoint=np.array(waypoint),
+            accepted=result.accepted,
+            rejected=rejected,
+            failed_checks=tuple(failed.violations) if failed is not None else (),
+            rejected_segment=failed.segment if failed is not None else None,
+            voluntary_stop=stop,
+            coasting=coasting,
+            collision_with=collision_with,
+            distance_to_leader=distance,
+            leader_visible=visible,
+            leader_lost=lost,
+            leader_seen_position=self._seen_position,
+            lidar=lidar,
+            rewards=rewards,
         )
-        self._last_accepted = accepted
-        self._last_failed = violations
-        self._last_collision = collision_with
-
-        obs = self._observe(ext)
-        info: dict[str, Any] = {
-            "t": t1,
-            "accepted": accepted,
-            "restriction_failed": rejected,
-            "failed_restrictions": violations,
-            "voluntary_stop": stop_req,
-            "coasting": coasting,
-            "stopped": at_rest,
-            "state": _STOP_NAME if result.state is _STOP else _EXECUTE_NAME,
-            "collision": collision,
-            "collision_with": collision_with,
-            "leader_lost": lost,
-            "leader_visible": visible,
-            "distance_to_leader": dist,
-            "distance_error": err,
-            "cost": 1.0 if (rejected or collision) else 0.0,
-            "rewards": rewards,
-            "waypoint": waypoint.copy(),
-            "is_success": not terminated and self._err_sum / self._n_steps < cfg.success_tolerance,
-        }
+        obs, info = self._observe(), self._info()
         if self.render_mode == "human":
             self.render()
-        return obs, reward, terminated, False, info
+        return obs, sum(rewards.values()), self._last_step.terminated, False, info
 
     def render(self) -> NDArray[np.uint8] | None:
         """``rgb_array``: an ``(H, W, 3)`` uint8 frame of fixed shape; ``human``: a pygame window."""
@@ -565,8 +528,6 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 "to gymnasium.make"
             )
             return None
-        from trajext_gym.envs.render import Renderer
-
         if self._renderer is None:
             self._renderer = Renderer(self.config, self.render_mode, self.metadata["render_fps"])
         return self._renderer.draw(self)
@@ -577,8 +538,14 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._renderer = None
 
     # ------------------------------------------------------------------------------------------
-    # action mapping (public helpers)
+    # inspection and action mapping (public helpers)
     # ------------------------------------------------------------------------------------------
+    @property
+    def last_step(self) -> LastStep:
+        """What the last step did (:class:`LastStep`; after a reset, a neutral record)."""
+        self._require()
+        return self._last_step
+
     @property
     def extender(self) -> TrajectoryExtender:
         """The Algorithm 1 state machine of the current episode (read it; do not drive it).
@@ -789,31 +756,149 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     # ------------------------------------------------------------------------------------------
     # internals
     # ------------------------------------------------------------------------------------------
-    def _reset_state(self) -> None:
-        self._prev_action = np.zeros(self.config.action_dim)
-        self._prev_rejected = False
-        self._err_sum = 0.0
-        self._n_steps = 0
-        self._last_waypoint = None
-        self._last_rejected = None
-        self._last_accepted = True
-        self._last_failed = ()
-        self._last_collision = ""
-        self._lidar = np.zeros(self.config.world_config.lidar_rays)
-        self._pos = np.zeros(2)
-        self._vel = np.zeros(2)
-        self._seen_position = np.zeros(2)
-        self._seen_velocity = np.zeros(2)
-        self._seen_time = 0.0
-        self._visible = True
+    # -- the stages of a step ------------------------------------------------------------------
+    def _designate(
+        self, ext: TrajectoryExtender, a: list[float]
+    ) -> tuple[tuple[float, float], ExtensionResult, bool]:
+        """Algorithm 1's decision for the clipped action ``a``: ``(waypoint, result, stop)``.
 
+        ``stop``: the action is a NONE (``stop_action`` and ``a[2] > 0``); its waypoint is the
+        anchor. Otherwise the waypoint is ``anchor + R(heading) · S · a[:2]``.
+        """
+        if self.config.stop_action and a[2] > 0.0:
+            return ext.stop_point, ext.extend(None), True
+        waypoint = self._waypoint_xy(a[0], a[1])
+        return waypoint, ext.extend(waypoint), False
+
+    def _acceleration_jump(
+        self, previous: PolySegment | None, result: ExtensionResult, t: float
+    ) -> float:
+        """|Δa| [m/s²] at the junction ``t`` of an accepted segment (0 if none was accepted):
+        the new segment's acceleration against what the robot was doing (0 at rest)."""
+        if result.segment is None:
+            return 0.0
+        ox, oy = (
+            self._acceleration(previous, t)
+            if previous is not None and t < previous.t_end
+            else (0.0, 0.0)
+        )
+        nx, ny = self._acceleration(result.segment, t)
+        return math.hypot(nx - ox, ny - oy)
+
+    def _drive_and_walk(self, ext: TrajectoryExtender, t0: float) -> str:
+        """Δt of motion from ``t0``: the robot drives its committed trajectory while the leader
+        walks (yielding to the robot's path); returns what the robot touched (``""``: nothing).
+
+        Leaves the robot's position, velocity and heading at the new decision time.
+        """
+        cfg, world = self.config, self.world
+        t1 = t0 + cfg.dt
+        robot_path, velocity = self._drive(ext, world.leader_times(cfg.dt), t1)
+        _, leader_path = world.step_leader(cfg.dt, self.np_random, robot_path=robot_path)
+        collision_with = "leader" if world.leader_contact(robot_path, leader_path) else ""
+        end = robot_path[-1]
+        if not cfg.collision_check:  # the driven path is not swept in advance: sweep it now
+            hit = self._sweep_driven(t0, t1)
+            if hit is not None:
+                collision_with, end = hit.what, hit.point
+        world.set_robot(end)
+        self._pos, self._vel = end.copy(), velocity
+        vx, vy = velocity.tolist()
+        if math.hypot(vx, vy) > _HEADING_SPEED:
+            self._heading = math.atan2(vy, vx)
+        return collision_with
+
+    def _sense(self, t: float) -> tuple[float, bool, bool, FloatArray]:
+        """What the robot senses at time ``t``: ``(distance to the leader [m], leader visible,
+        leader lost, lidar ranges [m])``; remembers where (and when) the leader was last seen."""
+        cfg, world = self.config, self.world
+        leader = world.leader
+        lp = leader.position
+        px, py = self._pos.tolist()
+        lx, ly = lp.tolist()
+        distance = math.hypot(lx - px, ly - py)
+        visible = bool(distance <= cfg.sight_range and world.line_of_sight(self._pos, lp))
+        if visible:
+            self._seen_position = lp.copy()
+            self._seen_velocity = leader.velocity.copy()
+            self._seen_time = t
+        lost = distance > cfg.lost_distance or (t - self._seen_time) > cfg.lost_time
+        return distance, visible, lost, world.lidar(self._pos, self._heading)
+
+    def _reward_terms(
+        self, distance: float, rejected: bool, jump: float, collision: bool, lost: bool
+    ) -> dict[str, float]:
+        """The weighted reward terms of the step (``info["rewards"]``; see ``reward.py``)."""
+        terms = unweighted_terms(
+            self.config,
+            distance=distance,
+            rejected=rejected,
+            at_rest=self._require().at_rest,
+            leader_standing=bool(self.world.leader.is_standing),
+            accel_jump=jump,
+            collision=collision,
+            leader_lost=lost,
+        )
+        return weighted_terms(terms, self.config.reward)
+
+    def _reset_record(self, lidar: FloatArray) -> LastStep:
+        """The neutral :class:`LastStep` of a reset: nothing designated, the leader in sight."""
+        px, py = self._pos.tolist()
+        lx, ly = self._seen_position.tolist()
+        return LastStep(
+            action=np.zeros(self.config.action_dim),
+            waypoint=self._pos.copy(),
+            accepted=False,
+            rejected=False,
+            failed_checks=(),
+            rejected_segment=None,
+            voluntary_stop=False,
+            coasting=False,
+            collision_with="",
+            distance_to_leader=math.hypot(lx - px, ly - py),
+            leader_visible=True,
+            leader_lost=False,
+            leader_seen_position=self._seen_position,
+            lidar=lidar,
+            rewards=dict.fromkeys(REWARD_TERMS, 0.0),
+        )
+
+    def _info(self) -> dict[str, Any]:
+        """The ``info`` dict of the last step (of the reset: the same keys, neutral values)."""
+        ext, cfg, last = self._require(), self.config, self._last_step
+        collision = last.collision
+        error = abs(last.distance_to_leader - cfg.follow_distance)
+        mean_error = self._err_sum / self._n_steps if self._n_steps else math.inf
+        return {
+            "t": ext.t,
+            "accepted": last.accepted,
+            "restriction_failed": last.rejected,
+            "failed_restrictions": last.failed_checks,
+            "voluntary_stop": last.voluntary_stop,
+            "coasting": last.coasting,
+            "stopped": ext.at_rest,
+            "state": ext.state.name,
+            "collision": collision,
+            "collision_with": last.collision_with,
+            "leader_lost": last.leader_lost,
+            "leader_visible": last.leader_visible,
+            "distance_to_leader": last.distance_to_leader,
+            "distance_error": error,
+            "cost": 1.0 if (last.rejected or collision) else 0.0,
+            "rewards": dict(last.rewards),
+            "waypoint": last.waypoint.copy(),
+            "is_success": not (collision or last.leader_lost)
+            and mean_error < cfg.success_tolerance,
+        }
+
+    # -- helpers -----------------------------------------------------------------------------
     def _require(self) -> TrajectoryExtender:
         if self._ext is None:
             raise gym.error.ResetNeeded("call reset() before using the environment")
         return self._ext
 
     def _clip_values(self, action: ArrayLike) -> list[float]:
-        """The action as floats clipped to [-1, 1].
+        """The action as floats clipped to [-1, 1] (the one validation of an action).
 
         Accepted: a real-valued numeric array of shape ``(action_dim,)`` — float or integer
         ndarrays, lists and tuples of real numbers (numpy scalars included). Anything else
@@ -821,50 +906,18 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         shape or a ragged sequence, NaN/inf, and values that are not real numbers — booleans
         (a mask, not a coordinate: refused rather than read as 0/1), complex numbers (even
         with a zero imaginary part), strings and bytes (even numeric ones such as ``"0.5"``),
-        dicts, sets, None and other objects. float32/float64 ndarrays of the right shape take
-        a fast path (no conversion).
+        dicts, sets, None and other objects.
         """
-        shape = self._action_shape
-        if type(action) is np.ndarray and action.dtype.char in "fd" and action.shape == shape:
-            vals: list[float] = action.tolist()  # float32/64 -> the same floats as via float64
-        else:
-            vals = self._action_floats(action, shape)
-        for i, x in enumerate(vals):  # one comparison per in-range value (NaN fails it too)
-            if not -1.0 <= x <= 1.0:
-                if not math.isfinite(x):
-                    bad = self._action_floats(action, shape)
-                    raise ValueError(f"action must be finite, got {bad}")
-                vals[i] = -1.0 if x < -1.0 else 1.0
-        return vals
+        values = self._action_floats(action, self._action_shape)
+        if not all(map(math.isfinite, values)):
+            raise ValueError(f"action must be finite, got {values}")
+        return [min(max(x, -1.0), 1.0) for x in values]
 
     @staticmethod
     def _action_floats(action: Any, shape: tuple[int, ...]) -> list[float]:
-        """:meth:`_clip_values`' checks of anything but a float ndarray of the right shape: the
-        values as Python floats (unclipped, maybe NaN/inf), or a one-line ``ValueError``."""
-        if type(action) is np.ndarray:
-            arr = action
-        else:
-            if type(action) is list or type(action) is tuple:
-                if len(action) == shape[0] and all(type(x) is float for x in action):
-                    return list(action)  # (a list or tuple of floats: nothing to convert)
-                for x in action:  # numpy would read a bool among numbers as 0/1
-                    if isinstance(x, (bool, np.bool_)) or (
-                        isinstance(x, np.ndarray) and x.dtype.kind == "b"
-                    ):
-                        raise LeaderFollowEnv._bad_action(
-                            shape, f"a bool in {type(action).__name__}"
-                        )
-            elif action is None or isinstance(
-                action, (str, bytes, bytearray, dict, set, frozenset)
-            ):
-                raise LeaderFollowEnv._bad_action(shape, type(action).__name__)
-            try:
-                arr = np.asarray(action)
-            except Exception as exc:  # ragged sequences, a failing __array__, ...
-                why = " ".join(str(exc).split())[:160]
-                raise LeaderFollowEnv._bad_action(
-                    shape, f"{type(action).__name__} ({why})"
-                ) from exc
+        """:meth:`_clip_values`' checks: the values as Python floats (unclipped, maybe NaN/inf),
+        or a one-line ``ValueError``."""
+        arr = action if isinstance(action, np.ndarray) else LeaderFollowEnv._as_array(action, shape)
         kind = arr.dtype.kind
         if kind not in "fiu":
             refused = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes"}
@@ -874,9 +927,26 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             )
         if arr.shape != shape:
             raise ValueError(f"action must have shape ({shape[0]},), got {arr.shape}")
-        # float32/64 -> the same floats as via float64; ints and other floats converted first
-        vals: list[float] = (arr if arr.dtype.char in "fd" else arr.astype(np.float64)).tolist()
-        return vals
+        values: list[float] = arr.astype(np.float64).tolist()  # (float32 -> float64 is exact)
+        return values
+
+    @staticmethod
+    def _as_array(action: Any, shape: tuple[int, ...]) -> NDArray[Any]:
+        """A non-array action (a list, a tuple, a number, ...) as an array, refusing what numpy
+        would convert silently: strings, bytes, dicts, sets, None, bools among numbers."""
+        if action is None or isinstance(action, (str, bytes, bytearray, dict, set, frozenset)):
+            raise LeaderFollowEnv._bad_action(shape, type(action).__name__)
+        if isinstance(action, (list, tuple)):  # numpy would read a bool among numbers as 0/1
+            for x in action:
+                if isinstance(x, (bool, np.bool_)) or (
+                    isinstance(x, np.ndarray) and x.dtype.kind == "b"
+                ):
+                    raise LeaderFollowEnv._bad_action(shape, f"a bool in {type(action).__name__}")
+        try:
+            return np.asarray(action)
+        except Exception as exc:  # ragged sequences, a failing __array__, ...
+            why = " ".join(str(exc).split())[:160]
+            raise LeaderFollowEnv._bad_action(shape, f"{type(action).__name__} ({why})") from exc
 
     @staticmethod
     def _bad_action(shape: tuple[int, ...], got: str) -> ValueError:
@@ -888,16 +958,16 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def _clip_action(self, action: ArrayLike) -> FloatArray:
         return np.array(self._clip_values(action))
 
-    def _waypoint_xy(self, ext: TrajectoryExtender, a0: float, a1: float) -> tuple[float, float]:
+    def _waypoint_xy(self, a0: float, a1: float) -> tuple[float, float]:
         """``anchor + R(heading) · action_scale · (a0, a1)`` as two floats [m]."""
         c, s = math.cos(self._heading), math.sin(self._heading)
         S = self.config.action_scale
-        x, y = a0 * S, a1 * S  # (inlined in step: keep the two identical)
-        ax, ay = ext.stop_point
+        x, y = a0 * S, a1 * S
+        ax, ay = self._require().stop_point
         return ax + c * x - s * y, ay + s * x + c * y
 
     def _waypoint(self, a2: FloatArray) -> FloatArray:
-        return np.array(self._waypoint_xy(self._require(), float(a2[0]), float(a2[1])))
+        return np.array(self._waypoint_xy(float(a2[0]), float(a2[1])))
 
     def _waypoints(self, a2: FloatArray) -> FloatArray:
         c, s = math.cos(self._heading), math.sin(self._heading)
@@ -949,10 +1019,6 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """Robot positions ``(N, 2)`` at ``times`` >= the last junction (see :meth:`_drive`)."""
         return self._drive(self._require(), np.asarray(times, dtype=np.float64), math.inf)[0]
 
-    def _velocity(self, t: float) -> FloatArray:
-        """Robot velocity [m/s] at time ``t`` >= the last junction (0 after the stop point)."""
-        return self._drive(self._require(), np.empty(0), float(t))[1]
-
     @staticmethod
     def _acceleration(seg: PolySegment, t: float) -> tuple[float, float]:
         """Acceleration [m/s²] of ``seg`` at absolute time ``t`` (scalar Horner on its coeffs).
@@ -975,11 +1041,9 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             ay = ay * tau + k * rows[i][1]
         return ax, ay
 
-    def _observe(self, ext: TrajectoryExtender | None = None) -> NDArray[np.float32]:
-        """The observation at the current decision time (``ext``: the extender, if at hand)."""
-        if ext is None:
-            ext = self._require()
-        cfg = self.config
+    def _observe(self) -> NDArray[np.float32]:
+        """The observation at the current decision time."""
+        ext, cfg, last = self._require(), self.config, self._last_step
         t = ext.t
         p = self._pos
         px, py = p.tolist()
@@ -989,7 +1053,6 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             wps = self._positions(times) - p[None, :]
         else:
             wps = self._no_wps
-        self._lidar = self.world.lidar(p, self._heading)
         sx, sy = self._seen_position.tolist()
         return self.codec.encode(
             heading=self._heading,
@@ -998,11 +1061,11 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             waypoints=wps,
             leader_position=(sx - px, sy - py),
             leader_velocity=self._seen_velocity,
-            leader_visible=self._visible,
+            leader_visible=last.leader_visible,
             leader_age=t - self._seen_time,
-            lidar=self._lidar,
-            stopped=ext.state is _STOP,
+            lidar=last.lidar,
+            stopped=ext.state is ExtenderState.STOP,
             time_to_stop=max(0.0, ext.stop_time - t),
-            prev_action=self._prev_action,
-            prev_rejected=self._prev_rejected,
+            prev_action=last.action,
+            prev_rejected=last.rejected,
         )

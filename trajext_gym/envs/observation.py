@@ -11,7 +11,15 @@ Three length/speed scales (all derived from the config):
 * ``far = lost_distance`` [m] — the distance at which the leader is lost;
 * ``v_max`` [m/s].
 
-This module has no gymnasium import: :func:`observation_bounds` gives the (low, high) arrays and
+The blocks are one table, :func:`observation_components` (name, size, bounds, scale, source):
+the layout, the bounds, ``decode``'s scales and the encoder kernel's starts and scales are all
+built from it, and the env docstring's table is checked against it. Adding a block: a row of
+the table, its argument and its line in ``_encode_kernel`` (named in ``_KERNEL_BLOCKS``), its
+value in ``LeaderFollowEnv._observe`` and a row in the env docstring. (The encoder is one
+compiled call with one argument per source: assembling a generic input vector in Python first
+measured 3-8 µs more per step.)
+
+This module has no gymnasium import: :class:`ObservationCodec` gives the (low, high) arrays and
 the env wraps them in a ``Box``. Heuristics that work from the observation alone use
 :class:`ObservationCodec` (``decode`` back to metres, ``target_to_action``).
 """
@@ -31,7 +39,6 @@ __all__ = [
     "ObservationCodec",
     "ObservationComponent",
     "observation_components",
-    "rotate_to_frame",
     "target_to_action",
 ]
 
@@ -41,70 +48,84 @@ Vec2 = FloatArray | tuple[float, float]  # a world-frame 2-vector: a (2,) array 
 
 @dataclass(frozen=True)
 class ObservationComponent:
-    """One named block of the observation vector."""
+    """One named block of the observation vector: a row of :func:`observation_components`.
+
+    Attributes:
+        name: the key of ``obs_layout`` and of ``ObservationCodec.decode``.
+        size: number of entries.
+        low, high: the bounds every entry is clipped to.
+        scale: the SI value of 1.0 in this block (``decode`` multiplies by it; the encoder
+            divides by it); 1.0 for flags and actions.
+        source: what the block holds (robot-relative vectors are rotated into the robot frame).
+    """
 
     name: str
     size: int
     low: float
     high: float
-    description: str
+    scale: float
+    source: str
 
 
 def observation_components(config: LeaderFollowConfig) -> tuple[ObservationComponent, ...]:
-    """The ordered blocks of the observation for ``config`` (the class docstring's table)."""
-    comps = [
-        ObservationComponent("velocity", 2, -2.0, 2.0, "junction velocity / v_max"),
-        ObservationComponent("anchor", 2, -2.0, 2.0, "stop point of the current segment / reach"),
-    ]
-    if config.m >= 3:
-        comps.append(
-            ObservationComponent(
-                "waypoints",
-                2 * (config.m - 2),
-                -2.0,
-                2.0,
-                "other carried-over waypoints (at t+dt ... t+(m-2)dt) / reach, xy pairs",
-            )
-        )
-    comps += [
-        ObservationComponent("leader_position", 2, -2.0, 2.0, "leader - robot / far (last seen)"),
-        ObservationComponent(
-            "leader_velocity", 2, -2.0, 2.0, "leader velocity / v_max (last seen)"
-        ),
-        ObservationComponent(
-            "leader_from_anchor", 2, -2.0, 2.0, "leader - anchor / far (last seen)"
-        ),
-        ObservationComponent("leader_visible", 1, 0.0, 1.0, "1 if the leader is in sight now"),
-        ObservationComponent("leader_age", 1, 0.0, 1.0, "time since last seen / lost_time"),
-        ObservationComponent(
-            "lidar",
-            config.world_config.lidar_rays,
-            0.0,
-            1.0,
-            "ranges / lidar_range, ray 0 ahead, CCW",
-        ),
-        ObservationComponent(
-            "stopped", 1, 0.0, 1.0, "1 in the STOP state (segment run out or running out)"
-        ),
-        ObservationComponent(
-            "time_to_stop", 1, 0.0, 1.0, "time until the robot is at rest / (m dt)"
-        ),
-        ObservationComponent(
-            "prev_action", config.action_dim, -1.0, 1.0, "previous (clipped) action"
-        ),
-        ObservationComponent(
-            "prev_rejected", 1, 0.0, 1.0, "1 if the previous waypoint was rejected"
-        ),
-    ]
-    return tuple(comps)
+    """The ordered blocks of the observation for ``config``: the one table the layout, the
+    bounds, the decoding scales and the encoder's constants are built from (the env's docstring
+    table is checked against it). Blocks of size 0 (``waypoints`` when m = 2) are left out."""
+    v_max, lidar_range = config.v_max, config.world_config.lidar_range
+    reach = config.v_max * config.m * config.dt
+    far = config.lost_distance
+    wp = 2 * (config.m - 2)
+    C = ObservationComponent
+    table = (
+        C("velocity", 2, -2.0, 2.0, v_max, "robot velocity at the junction [m/s]"),
+        C("anchor", 2, -2.0, 2.0, reach, "stop point of the current segment - robot [m]"),
+        C("waypoints", wp, -2.0, 2.0, reach, "other carried-over waypoints - robot [m], xy pairs"),
+        C("leader_position", 2, -2.0, 2.0, far, "leader - robot [m] (last seen)"),
+        C("leader_velocity", 2, -2.0, 2.0, v_max, "leader velocity [m/s] (last seen)"),
+        C("leader_from_anchor", 2, -2.0, 2.0, far, "leader - anchor [m] (last seen)"),
+        C("leader_visible", 1, 0.0, 1.0, 1.0, "1 if the leader is in sight now"),
+        C("leader_age", 1, 0.0, 1.0, config.lost_time, "time since the leader was seen [s]"),
+        C("lidar", config.world_config.lidar_rays, 0.0, 1.0, lidar_range, "ranges [m], CCW"),
+        C("stopped", 1, 0.0, 1.0, 1.0, "1 in the STOP state"),
+        C("time_to_stop", 1, 0.0, 1.0, config.segment_duration, "time until at rest [s]"),
+        C("prev_action", config.action_dim, -1.0, 1.0, 1.0, "previous (clipped) action"),
+        C("prev_rejected", 1, 0.0, 1.0, 1.0, "1 if the previous waypoint was rejected"),
+    )
+    return tuple(c for c in table if c.size > 0)
 
 
-def rotate_to_frame(vectors: ArrayLike, heading: float) -> FloatArray:
-    """World-frame vectors ``(..., 2)`` expressed in a frame rotated by ``heading`` [rad]."""
-    v = np.asarray(vectors, dtype=np.float64)
-    c, s = np.cos(heading), np.sin(heading)
-    x, y = v[..., 0], v[..., 1]
-    return np.stack((c * x + s * y, -s * x + c * y), axis=-1)
+#: The blocks the encoder kernel writes, by name: the order of its ``start`` and ``scale``
+#: arrays (``ObservationCodec`` builds them from the table; an absent block starts at 0, empty).
+_KERNEL_BLOCKS = (
+    "velocity",
+    "anchor",
+    "waypoints",
+    "leader_position",
+    "leader_velocity",
+    "leader_from_anchor",
+    "leader_visible",
+    "leader_age",
+    "lidar",
+    "stopped",
+    "time_to_stop",
+    "prev_action",
+    "prev_rejected",
+)
+(
+    _VELOCITY,
+    _ANCHOR,
+    _WAYPOINTS,
+    _LEADER_POSITION,
+    _LEADER_VELOCITY,
+    _LEADER_FROM_ANCHOR,
+    _LEADER_VISIBLE,
+    _LEADER_AGE,
+    _LIDAR,
+    _STOPPED,
+    _TIME_TO_STOP,
+    _PREV_ACTION,
+    _PREV_REJECTED,
+) = range(len(_KERNEL_BLOCKS))
 
 
 def target_to_action(
@@ -125,8 +146,9 @@ def target_to_action(
 @njit
 def _encode_kernel(
     o: NDArray[np.float32],
-    idx: NDArray[np.intp],
-    k: FloatArray,
+    start: NDArray[np.intp],
+    scale: FloatArray,
+    bounds: FloatArray,
     c: float,
     s: float,
     vx: float,
@@ -146,56 +168,47 @@ def _encode_kernel(
     prev_action: FloatArray,
     waypoints: FloatArray,
 ) -> None:
-    """Fill ``o``: the 15 scalar slots ``idx[:15]``, lidar from ``idx[15]``, prev_action from
-    ``idx[16]``, waypoints from ``idx[17]``; then clip to ``[low, high]`` (float32).
+    """Fill ``o`` block by block, then clip it to ``bounds`` (rows low, high; float32 values).
 
-    ``k`` = (1/v_max, 1/reach, 1/far, lost_time, segment_duration, 1/lidar_range, then the
-    ``size`` lower and the ``size`` upper bounds: float32 values, exact in float64). The float
-    operations are those of the numpy formulation: float64 values rounded once to float32,
-    except the lidar, scaled in float32 (``o[lidar] = ranges; o[lidar] *= 1/lidar_range``).
+    ``start[b]`` and ``scale[b]`` are block ``b``'s first index and scale, ``b`` numbering
+    :data:`_KERNEL_BLOCKS`. Vectors ``(x, y)`` are world-frame and turned into the robot frame
+    by ``(c x + s y, -s x + c y)``, ``(c, s)`` the heading's cosine and sine. The float
+    operations are those of the numpy formulation: float64 values rounded once to float32 (a
+    vector times 1/scale, a time divided by its scale), the lidar scaled in float32.
     """
-    inv_v = k[0]
-    inv_reach = k[1]
-    inv_far = k[2]
-    fx = lx - ax
-    fy = ly - ay
-    o[idx[0]] = np.float32((c * vx + s * vy) * inv_v)
-    o[idx[1]] = np.float32((-s * vx + c * vy) * inv_v)
-    o[idx[2]] = np.float32((c * ax + s * ay) * inv_reach)
-    o[idx[3]] = np.float32((-s * ax + c * ay) * inv_reach)
-    o[idx[4]] = np.float32((c * lx + s * ly) * inv_far)
-    o[idx[5]] = np.float32((-s * lx + c * ly) * inv_far)
-    o[idx[6]] = np.float32((c * ux + s * uy) * inv_v)
-    o[idx[7]] = np.float32((-s * ux + c * uy) * inv_v)
-    o[idx[8]] = np.float32((c * fx + s * fy) * inv_far)
-    o[idx[9]] = np.float32((-s * fx + c * fy) * inv_far)
-    o[idx[10]] = np.float32(visible)
-    o[idx[11]] = np.float32(age / k[3])
-    o[idx[12]] = np.float32(stopped)
-    o[idx[13]] = np.float32(time_to_stop / k[4])
-    o[idx[14]] = np.float32(prev_rejected)
-    i0 = idx[15]
-    inv_lidar = np.float32(k[5])
+
+    def put(b: int, x: float, y: float) -> None:  # a world-frame vector of block b
+        inv = 1.0 / scale[b]
+        o[start[b]] = np.float32((c * x + s * y) * inv)
+        o[start[b] + 1] = np.float32((-s * x + c * y) * inv)
+
+    put(_VELOCITY, vx, vy)
+    put(_ANCHOR, ax, ay)
+    put(_LEADER_POSITION, lx, ly)
+    put(_LEADER_VELOCITY, ux, uy)
+    put(_LEADER_FROM_ANCHOR, lx - ax, ly - ay)
+    o[start[_LEADER_VISIBLE]] = np.float32(visible)
+    o[start[_LEADER_AGE]] = np.float32(age / scale[_LEADER_AGE])
+    o[start[_STOPPED]] = np.float32(stopped)
+    o[start[_TIME_TO_STOP]] = np.float32(time_to_stop / scale[_TIME_TO_STOP])
+    o[start[_PREV_REJECTED]] = np.float32(prev_rejected)
+    inv_lidar = np.float32(1.0 / scale[_LIDAR])
     for i in range(lidar.shape[0]):
-        o[i0 + i] = np.float32(lidar[i]) * inv_lidar
-    i0 = idx[16]
+        o[start[_LIDAR] + i] = np.float32(lidar[i]) * inv_lidar
     for i in range(prev_action.shape[0]):
-        o[i0 + i] = np.float32(prev_action[i])
-    i0 = idx[17]
+        o[start[_PREV_ACTION] + i] = np.float32(prev_action[i])
+    inv_reach = 1.0 / scale[_WAYPOINTS]
+    i0 = start[_WAYPOINTS]
     for i in range(waypoints.shape[0]):
         wx = waypoints[i, 0]
         wy = waypoints[i, 1]
         o[i0 + 2 * i] = np.float32((c * wx + s * wy) * inv_reach)
         o[i0 + 2 * i + 1] = np.float32((-s * wx + c * wy) * inv_reach)
-    n = o.shape[0]
-    for i in range(n):
-        x = o[i]
-        lo = k[6 + i]
-        hi = k[6 + n + i]
-        if x < lo:
-            o[i] = lo
-        elif x > hi:
-            o[i] = hi
+    for i in range(o.shape[0]):
+        if o[i] < bounds[0, i]:
+            o[i] = bounds[0, i]
+        elif o[i] > bounds[1, i]:
+            o[i] = bounds[1, i]
 
 
 class ObservationCodec:
@@ -211,80 +224,28 @@ class ObservationCodec:
         self.config = config
         self.components = observation_components(config)
         self.layout: dict[str, slice] = {}
-        lows: list[float] = []
-        highs: list[float] = []
         i = 0
         for comp in self.components:
             self.layout[comp.name] = slice(i, i + comp.size)
-            lows += [comp.low] * comp.size
-            highs += [comp.high] * comp.size
             i += comp.size
         self.size = i
-        self.low = np.asarray(lows, dtype=np.float32)
-        self.high = np.asarray(highs, dtype=np.float32)
-        self.reach = config.v_max * config.m * config.dt
-        self.far = config.lost_distance
-        self._scales = self._component_scales()
-        L = self.layout
-        self._head = tuple(
-            (L[n].start, L[n].start + 1)
-            for n in (
-                "velocity",
-                "anchor",
-                "leader_position",
-                "leader_velocity",
-                "leader_from_anchor",
-            )
-        )
-        self._i_visible = L["leader_visible"].start
-        self._i_age = L["leader_age"].start
-        self._i_stopped = L["stopped"].start
-        self._i_tts = L["time_to_stop"].start
-        self._i_prev_rej = L["prev_rejected"].start
-        self._inv_lidar = 1.0 / config.world_config.lidar_range
-        # for the kernel: every scalar slot ``encode`` writes, in the order it lists their
-        # values, then the starts of lidar, prev_action and waypoints (0 when absent: empty)
-        self._scalar_idx = np.array(
-            [i for pair in self._head for i in pair]
-            + [self._i_visible, self._i_age, self._i_stopped, self._i_tts, self._i_prev_rej]
-            + [L["lidar"].start, L["prev_action"].start]
-            + [L["waypoints"].start if "waypoints" in L else 0],
+        self.low = np.concatenate([np.full(c.size, c.low, np.float32) for c in self.components])
+        self.high = np.concatenate([np.full(c.size, c.high, np.float32) for c in self.components])
+        self.scales: dict[str, float] = {c.name: c.scale for c in self.components}
+        self.reach = self.scales["anchor"]
+        self.far = self.scales["leader_position"]
+        sizes = {c.name: c.size for c in self.components}
+        # the kernel's view of the table (see _encode_kernel)
+        self._start = np.array(
+            [self.layout[b].start if b in self.layout else 0 for b in _KERNEL_BLOCKS],
             dtype=np.intp,
         )
-        self._consts = np.array(
-            [
-                1.0 / config.v_max,
-                1.0 / self.reach,
-                1.0 / self.far,
-                config.lost_time,
-                config.segment_duration,
-                self._inv_lidar,
-                *self.low.tolist(),
-                *self.high.tolist(),
-            ]
-        )
-        self._lidar_shape = (config.world_config.lidar_rays,)
-        self._pa_shape = (config.action_dim,)
-        self._n_wps = max(0, config.m - 2)
+        self._scale = np.array([self.scales.get(b, 1.0) for b in _KERNEL_BLOCKS])
+        self._bounds = np.stack((self.low, self.high)).astype(np.float64)
+        self._lidar_shape = (sizes["lidar"],)
+        self._pa_shape = (sizes["prev_action"],)
+        self._n_wps = sizes.get("waypoints", 0) // 2
         self._no_wps = np.zeros((0, 2))
-
-    def _component_scales(self) -> dict[str, float]:
-        c = self.config
-        return {
-            "velocity": c.v_max,
-            "anchor": self.reach,
-            "waypoints": self.reach,
-            "leader_position": self.far,
-            "leader_velocity": c.v_max,
-            "leader_from_anchor": self.far,
-            "leader_visible": 1.0,
-            "leader_age": c.lost_time,
-            "lidar": c.world_config.lidar_range,
-            "stopped": 1.0,
-            "time_to_stop": c.segment_duration,
-            "prev_action": 1.0,
-            "prev_rejected": 1.0,
-        }
 
     def encode(
         self,
@@ -348,8 +309,9 @@ class ObservationCodec:
             w = self._no_wps
         _encode_kernel(
             o,
-            self._scalar_idx,
-            self._consts,
+            self._start,
+            self._scale,
+            self._bounds,
             math.cos(heading),
             math.sin(heading),
             float(velocity[0]),
@@ -381,7 +343,7 @@ class ObservationCodec:
         o = np.asarray(obs, dtype=np.float64)
         if o.shape[-1] != self.size:
             raise ValueError(f"observation must have {self.size} entries, got shape {o.shape}")
-        return {name: o[..., sl] * self._scales[name] for name, sl in self.layout.items()}
+        return {name: o[..., sl] * self.scales[name] for name, sl in self.layout.items()}
 
     def target_to_action(
         self, obs: ArrayLike, target: ArrayLike, stop: bool | None = None

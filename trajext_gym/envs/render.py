@@ -2,9 +2,12 @@
 
 Frames have a fixed shape (``FRAME_SIZE`` × ``FRAME_SIZE`` × 3, uint8) whatever the arena size.
 Drawn: arena and obstacles, lidar rays, the leader with its recent path and the follow-distance
-ring, the robot with its heading, the driven (committed) trajectory, the current segment up to
-its stop point, the designated waypoint (green when accepted, red when rejected) and the rejected
-candidate segment (red), plus a status line.
+ring (and where it was last seen, when it is out of sight), the robot with its heading, the
+driven (committed) trajectory, the current segment up to its stop point, the designated waypoint
+(green when accepted, red when rejected) and the rejected candidate segment (red), plus a status
+line. Everything is read from the env's public state: :attr:`LeaderFollowEnv.last_step
+<trajext_gym.envs.leader_follow.LeaderFollowEnv.last_step>`, ``world``, ``extender``,
+``robot_position`` and ``heading``.
 
 ``rgb_array`` needs no display; ``human`` opens a window (``SDL_VIDEODRIVER=dummy`` runs it
 offscreen). Missing pygame raises ``gymnasium.error.DependencyNotInstalled`` naming the extra.
@@ -15,6 +18,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Any
 
+import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
@@ -92,108 +96,117 @@ class Renderer:
 
     # -- drawing -------------------------------------------------------------------------------
     def draw(self, env: LeaderFollowEnv) -> NDArray[np.uint8] | None:
-        pg = self.pygame
-        surf = self.surface
-        surf.fill(_BG)
-        world = env.world
-        cfg = self.config
-        wcfg = cfg.world_config
-        w, h = world.arena
-        s = self.scale
-        pg.draw.rect(
-            surf, _ARENA, pg.Rect(*self.px(np.array([0.0, h])), round(s * w), round(s * h))
-        )
-        pg.draw.rect(
-            surf, _WALL, pg.Rect(*self.px(np.array([0.0, h])), round(s * w), round(s * h)), 2
-        )
-        ext = env._ext
-        if ext is None:
+        """Draw the env's current state; the frame (``rgb_array``) or None (``human``)."""
+        self.surface.fill(_BG)
+        self._arena(env)
+        try:
+            _ = env.extender  # (raises ResetNeeded before the first reset)
+        except gym.error.ResetNeeded:  # never reset: the empty arena
             return self._finish()
+        self._lidar(env)
+        self._leader(env)
+        self._trajectory(env)
+        self._designation(env)
+        self._robot(env)
+        self._status(env)
+        return self._finish()
+
+    def _radius(self, metres: float, least: int) -> int:
+        return max(least, round(self.scale * metres))
+
+    def _arena(self, env: LeaderFollowEnv) -> None:
+        """The arena, its wall and the obstacles."""
+        pg, surf, world = self.pygame, self.surface, env.world
+        w, h = world.arena
+        corner = self.px(np.array([0.0, h]))
+        size = (round(self.scale * w), round(self.scale * h))
+        pg.draw.rect(surf, _ARENA, pg.Rect(*corner, *size))
+        pg.draw.rect(surf, _WALL, pg.Rect(*corner, *size), 2)
         for ob in world.obstacles:
             if ob.kind == "box":
                 pg.draw.polygon(surf, _OBST, self.pxs(ob.vertices))
             elif ob.kind == "wall":
                 a, b = ob.vertices
-                width = max(1, round(s * ob.size[1]))
-                pg.draw.line(surf, _OBST, self.px(a), self.px(b), width)
+                pg.draw.line(surf, _OBST, self.px(a), self.px(b), self._radius(ob.size[1], 1))
                 for e in (a, b):
-                    pg.draw.circle(surf, _OBST, self.px(e), max(1, round(s * ob.radius)))
+                    pg.draw.circle(surf, _OBST, self.px(e), self._radius(ob.radius, 1))
             else:
-                pg.draw.circle(
-                    surf, _OBST, self.px(np.asarray(ob.center)), max(1, round(s * ob.radius))
-                )
+                centre = self.px(np.asarray(ob.center))
+                pg.draw.circle(surf, _OBST, centre, self._radius(ob.radius, 1))
 
-        t = ext.t
-        robot = env.robot_position
-        heading = env.heading
-        # lidar rays
-        n = env._lidar.shape[0]
-        angles = heading + 2.0 * math.pi * np.arange(n) / n
-        ends = robot[None, :] + env._lidar[:, None] * np.stack((np.cos(angles), np.sin(angles)), 1)
-        rp = self.px(robot)
+    def _lidar(self, env: LeaderFollowEnv) -> None:
+        """The lidar rays of the last step, from the robot."""
+        lidar, robot = env.last_step.lidar, env.robot_position
+        angles = env.heading + 2.0 * math.pi * np.arange(lidar.shape[0]) / lidar.shape[0]
+        ends = robot[None, :] + lidar[:, None] * np.stack((np.cos(angles), np.sin(angles)), 1)
         for e in ends:
-            pg.draw.line(surf, _LIDAR, rp, self.px(e), 1)
+            self.pygame.draw.line(self.surface, _LIDAR, self.px(robot), self.px(e), 1)
 
-        # leader: recent path, follow ring, disc
-        leader = world.leader
-        hist = leader.history
-        if hist.shape[0] >= 2:
-            pg.draw.lines(surf, _LEADER_PATH, False, self.pxs(hist), 2)
-        lp = leader.position
-        pg.draw.circle(surf, _RING, self.px(lp), max(1, round(s * cfg.follow_distance)), 1)
-        pg.draw.circle(surf, _LEADER, self.px(lp), max(2, round(s * wcfg.leader_radius)))
-        if not env._visible:
-            seen = env._seen_position
-            pg.draw.circle(surf, _LEADER, self.px(seen), max(2, round(s * wcfg.leader_radius)), 1)
+    def _leader(self, env: LeaderFollowEnv) -> None:
+        """The leader's recent path, its follow ring, its disc, and where it was last seen."""
+        pg, surf, cfg = self.pygame, self.surface, self.config
+        leader, last = env.world.leader, env.last_step
+        radius = self._radius(cfg.world_config.leader_radius, 2)
+        if leader.history.shape[0] >= 2:
+            pg.draw.lines(surf, _LEADER_PATH, False, self.pxs(leader.history), 2)
+        lp = self.px(leader.position)
+        pg.draw.circle(surf, _RING, lp, self._radius(cfg.follow_distance, 1), 1)
+        pg.draw.circle(surf, _LEADER, lp, radius)
+        if not last.leader_visible:
+            pg.draw.circle(surf, _LEADER, self.px(last.leader_seen_position), radius, 1)
 
-        # driven trajectory so far
+    def _trajectory(self, env: LeaderFollowEnv) -> None:
+        """The driven trajectory so far, the current segment ahead and its stop point."""
+        pg, surf, ext = self.pygame, self.surface, env.extender
+        t = ext.t
         pts: list[NDArray[np.float64]] = []
         for piece, a, b in ext.trajectory.pieces:
             b = min(b, t)
-            if b <= a:
-                continue
-            k = max(2, math.ceil((b - a) / 0.25) + 1)
-            pts.append(piece.position(np.linspace(a, b, k)))
-        if pts:
-            driven = np.concatenate(pts)
-            if driven.shape[0] >= 2:
-                pg.draw.lines(surf, _DRIVEN, False, self.pxs(driven), 2)
-
-        # current segment from now to its stop point
+            if b > a:
+                k = max(2, math.ceil((b - a) / 0.25) + 1)
+                pts.append(piece.position(np.linspace(a, b, k)))
+        if pts and sum(p.shape[0] for p in pts) >= 2:
+            pg.draw.lines(surf, _DRIVEN, False, self.pxs(np.concatenate(pts)), 2)
         seg = ext.current_segment
         if seg is not None and seg.t_end > t + 1e-9 and seg.degree > 0:
             ahead = seg.position(np.linspace(t, seg.t_end, 24))
             pg.draw.lines(surf, _SEGMENT, False, self.pxs(ahead), 2)
-        stop_pt = ext.stop_position
-        pg.draw.circle(surf, _SEGMENT, self.px(stop_pt), 3, 1)
+        pg.draw.circle(surf, _SEGMENT, self.px(env.anchor), 3, 1)
 
-        # rejected candidate and the designated waypoint
-        rej = env._last_rejected
+    def _designation(self, env: LeaderFollowEnv) -> None:
+        """The rejected candidate (red) and the designated waypoint (green: accepted)."""
+        pg, surf, last = self.pygame, self.surface, env.last_step
+        rej = last.rejected_segment
         if rej is not None and rej.degree > 0:
             cand = rej.position(np.linspace(rej.t0, rej.t_end, 24))
             pg.draw.lines(surf, _REJECT, False, self.pxs(cand), 2)
-        wp = env._last_waypoint
-        if wp is not None:
-            colour = _WAYPOINT_OK if env._last_accepted else _REJECT
-            x, y = self.px(wp)
+        if last.accepted or last.rejected:  # (not after a reset, a NONE or while coasting)
+            colour = _WAYPOINT_OK if last.accepted else _REJECT
+            x, y = self.px(last.waypoint)
             pg.draw.line(surf, colour, (x - 5, y - 5), (x + 5, y + 5), 2)
             pg.draw.line(surf, colour, (x - 5, y + 5), (x + 5, y - 5), 2)
 
-        # robot disc and heading
-        pg.draw.circle(surf, _ROBOT, rp, max(2, round(s * wcfg.robot_radius)))
-        tip = robot + 1.6 * wcfg.robot_radius * np.array([math.cos(heading), math.sin(heading)])
-        pg.draw.line(surf, (255, 255, 255), rp, self.px(tip), 2)
+    def _robot(self, env: LeaderFollowEnv) -> None:
+        """The robot's disc and a tick along its heading."""
+        pg, surf = self.pygame, self.surface
+        r = self.config.world_config.robot_radius
+        robot, heading = env.robot_position, env.heading
+        tip = robot + 1.6 * r * np.array([math.cos(heading), math.sin(heading)])
+        pg.draw.circle(surf, _ROBOT, self.px(robot), self._radius(r, 2))
+        pg.draw.line(surf, (255, 255, 255), self.px(robot), self.px(tip), 2)
 
-        d = float(np.hypot(*(lp - robot)))
-        status = f"t={t:6.1f}s  {ext.state.name:<7}  d={d:4.2f}m  " + (
-            "seen" if env._visible else "NOT SEEN"
+    def _status(self, env: LeaderFollowEnv) -> None:
+        """The status line: time, state, distance to the leader, sight, what went wrong."""
+        ext, last = env.extender, env.last_step
+        d = float(np.hypot(*(env.world.leader.position - env.robot_position)))
+        status = f"t={ext.t:6.1f}s  {ext.state.name:<7}  d={d:4.2f}m  " + (
+            "seen" if last.leader_visible else "NOT SEEN"
         )
-        if env._last_failed:
-            status += "  rejected: " + ",".join(env._last_failed)
-        if env._last_collision:
-            status += "  COLLISION: " + env._last_collision
+        if last.failed_checks:
+            status += "  rejected: " + ",".join(last.failed_checks)
+        if last.collision_with:
+            status += "  COLLISION: " + last.collision_with
         self._text(status)
-        return self._finish()
 
     def _text(self, text: str) -> None:
         pg = self.pygame

@@ -1,88 +1,38 @@
-"""Named reward terms of the leader-following environments.
+"""Reward of the leader-following environments: named terms, weighted, summed (HighwayEnv-style).
 
-Every step reports all terms (weighted, signed) in ``info["rewards"]``; the step reward is their
-sum. With the validated weights (:class:`~trajext_gym.envs.config.RewardWeights`) every
-non-terminal step earns >= 0 and a terminal failure only subtracts, so carrying on is never worse
-than crashing or losing the leader. Every weight is at most 1e6 and every unweighted term lies in
-[0, 1], so every term and the step reward are finite (|reward| <= 3e6).
+:func:`unweighted_terms` computes one term per name, each in [-1, 1] (a bonus >= 0, a penalty
+<= 0); :func:`weighted_terms` multiplies each by its weight in
+:class:`~trajext_gym.envs.config.RewardWeights`. The env reports the weighted terms in
+``info["rewards"]`` every step, and the step reward is their sum::
+
+    reward = sum(w[k] * term[k] for k in REWARD_TERMS)
+
+To add a term: a weight field in ``RewardWeights`` (its default, its ``kind``: the alive-bonus
+invariant reads it), a line in :func:`unweighted_terms`, and a sentence in the env docstring's
+Rewards section; the tests check that the three name the same terms.
+
+With the validated weights every non-terminal step earns >= 0 and a terminal failure only
+subtracts, so carrying on is never worse than crashing or losing the leader. Every weight is at
+most 1e6 and every unweighted term lies in [-1, 1], so every term and the step reward are finite
+(|reward| <= 3e6).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import fields
 
-from trajext_gym.envs.config import LeaderFollowConfig
+from trajext_gym.envs.config import LeaderFollowConfig, RewardWeights
 
-__all__ = [
-    "REWARD_TERMS",
-    "StepOutcome",
-    "reward_terms",
-    "step_reward_terms",
-    "tracking_score",
-]
+__all__ = ["REWARD_TERMS", "unweighted_terms", "weighted_terms"]
 
-REWARD_TERMS: tuple[str, ...] = (
-    "alive",
-    "tracking",
-    "rejection",
-    "stop",
-    "smoothness",
-    "collision",
-    "leader_lost",
-)
-"""Keys of ``info["rewards"]``, always all present."""
+REWARD_TERMS: tuple[str, ...] = tuple(f.name for f in fields(RewardWeights))
+"""Keys of ``info["rewards"]``, always all present: the fields of ``RewardWeights``, in order."""
 
 
-@dataclass(frozen=True)
-class StepOutcome:
-    """What happened during one step, as the reward sees it.
-
-    Attributes:
-        distance: robot–leader centre distance at the end of the step [m].
-        rejected: the designated waypoint was rejected.
-        at_rest: the robot is standing in the STOP state at the end of the step.
-        leader_standing: the leader is standing still (no stop penalty then).
-        accel_jump: acceleration discontinuity at an accepted junction [m/s²] (0 otherwise).
-        collision: the robot hit an obstacle, a wall or the leader.
-        leader_lost: the leader got too far or was out of sight too long.
-    """
-
-    distance: float
-    rejected: bool
-    at_rest: bool
-    leader_standing: bool
-    accel_jump: float
-    collision: bool
-    leader_lost: bool
-
-
-def tracking_score(distance: float, config: LeaderFollowConfig) -> float:
-    """exp(-(d - follow_distance)² / (2 σ²)) in [0, 1]; 1 at the follow distance."""
-    e = (distance - config.follow_distance) / config.track_sigma
-    return math.exp(-0.5 * e * e)
-
-
-def reward_terms(outcome: StepOutcome, config: LeaderFollowConfig) -> dict[str, float]:
-    """Weighted, signed reward terms for one step (keys :data:`REWARD_TERMS`).
-
-    A terminal step (collision or leader lost) earns neither the alive bonus nor tracking.
-    The smoothness term uses the acceleration jump normalised by ``v_max / dt`` and capped at 1.
-    """
-    o = outcome
-    return step_reward_terms(
-        o.distance,
-        o.rejected,
-        o.at_rest,
-        o.leader_standing,
-        o.accel_jump,
-        o.collision,
-        o.leader_lost,
-        config,
-    )
-
-
-def step_reward_terms(
+def unweighted_terms(
+    config: LeaderFollowConfig,
+    *,
     distance: float,
     rejected: bool,
     at_rest: bool,
@@ -90,21 +40,38 @@ def step_reward_terms(
     accel_jump: float,
     collision: bool,
     leader_lost: bool,
-    config: LeaderFollowConfig,
 ) -> dict[str, float]:
-    """:func:`reward_terms` from the :class:`StepOutcome` fields as arguments (the env's hot
-    path: no outcome object); the same terms, the same floats."""
-    w = config.reward
+    """The reward terms of one step before weighting, keyed by :data:`REWARD_TERMS`.
+
+    Args:
+        config: the env's config (``follow_distance``, ``track_sigma``, ``v_max``, ``dt``).
+        distance: robot–leader centre distance at the end of the step [m].
+        rejected: the designated waypoint was rejected.
+        at_rest: the robot stands in the STOP state at the end of the step.
+        leader_standing: the leader stands still (no stop penalty then).
+        accel_jump: acceleration jump at an accepted junction [m/s²] (0 otherwise).
+        collision: the robot touched an obstacle, a wall or the leader.
+        leader_lost: the leader got too far or was out of sight too long.
+
+    A terminal step (collision or leader lost) earns neither the alive bonus nor tracking.
+    Tracking is exp(−(d − follow_distance)² / 2σ²); smoothness is the acceleration jump over
+    ``v_max / dt``, capped at 1.
+    """
     terminal = collision or leader_lost
+    e = (distance - config.follow_distance) / config.track_sigma
     a_ref = config.v_max / config.dt
     jump = min(accel_jump / a_ref, 1.0) if accel_jump > 0.0 else 0.0
-    e = (distance - config.follow_distance) / config.track_sigma
     return {
-        "alive": 0.0 if terminal else w.alive,
-        "tracking": 0.0 if terminal else w.tracking * math.exp(-0.5 * e * e),
-        "rejection": -w.rejection if rejected else 0.0,
-        "stop": -w.stop if (at_rest and not leader_standing) else 0.0,
-        "smoothness": -w.smoothness * jump,
-        "collision": -w.collision if collision else 0.0,
-        "leader_lost": -w.leader_lost if leader_lost else 0.0,
+        "alive": 0.0 if terminal else 1.0,
+        "tracking": 0.0 if terminal else math.exp(-0.5 * e * e),
+        "rejection": -1.0 if rejected else 0.0,
+        "stop": -1.0 if (at_rest and not leader_standing) else 0.0,
+        "smoothness": -jump,
+        "collision": -1.0 if collision else 0.0,
+        "leader_lost": -1.0 if leader_lost else 0.0,
     }
+
+
+def weighted_terms(terms: dict[str, float], weights: RewardWeights) -> dict[str, float]:
+    """``{k: w[k] · terms[k]}``: the signed terms of ``info["rewards"]`` (their sum is the reward)."""
+    return {name: getattr(weights, name) * value for name, value in terms.items()}
