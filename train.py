@@ -51,7 +51,9 @@ import yaml
 from agents.cli import EVAL_CALLBACK_SEED_BASE, check_env_id, parse_args, run_main
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "agents" / "hyperparams"
-ALGOS = ("ppo", "sac", "maskable_ppo", "fitted_q")
+ALGOS = ("ppo", "sac", "maskable_ppo", "fitted_q", "safety_critic")
+OFFLINE_ALGOS = ("fitted_q", "safety_critic")
+"""Algorithms fitted by supervised learning on collected episodes (no SB3 learning loop)."""
 
 EXTRA_KEYS = frozenset(
     {
@@ -71,7 +73,7 @@ EXTRA_KEYS = frozenset(
         "fit",
     }
 )
-COLLECT_KEYS = frozenset({"horizon", "gamma", "oracle_mix"})
+COLLECT_KEYS = frozenset({"horizon", "gamma", "oracle_mix", "terminal_per_step", "lookahead"})
 FIT_KEYS = frozenset({"epochs", "batch_size", "learning_rate", "weight_decay"})
 NORMALIZE_KEYS = frozenset({"norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"})
 PRETRAIN_KEYS = frozenset(
@@ -361,16 +363,16 @@ def _check_extras(path: Path, hp: dict[str, Any], algo: str) -> None:
         raise ValueError(
             f"{path}: maskable_ppo needs a 'discrete' block (the masked waypoint grid)"
         )
-    if algo == "fitted_q" and not (isinstance(discrete, dict) and "base" in discrete):
-        raise ValueError(f"{path}: fitted_q needs a 'discrete' block with a 'base' designator")
-    if algo not in ("maskable_ppo", "fitted_q") and discrete:
+    if algo in OFFLINE_ALGOS and not (isinstance(discrete, dict) and "base" in discrete):
+        raise ValueError(f"{path}: {algo} needs a 'discrete' block with a 'base' designator")
+    if algo not in ("maskable_ppo", *OFFLINE_ALGOS) and discrete:
         raise ValueError(f"{path}: 'discrete' needs --algo maskable_ppo (the mask), not {algo}")
     for block, known in (("collect", COLLECT_KEYS), ("fit", FIT_KEYS)):
         value = hp.get(block)
         if value is None:
             continue
-        if algo != "fitted_q":
-            raise ValueError(f"{path}: '{block}' is a fitted_q block, not for {algo}")
+        if algo not in OFFLINE_ALGOS:
+            raise ValueError(f"{path}: '{block}' is a block of {OFFLINE_ALGOS}, not of {algo}")
         if not isinstance(value, dict) or set(value) - known:
             raise ValueError(f"{path}: {block} must be a mapping with keys {sorted(known)}")
         for key, v in value.items():
@@ -758,8 +760,8 @@ def train(args: TrainArgs) -> dict[str, Any]:
 
     args, hp = prepare(args)
     out = Path(args.out)
-    if args.algo == "fitted_q":
-        return _train_fitted_q(args, hp, out)
+    if args.algo in OFFLINE_ALGOS:
+        return _train_offline(args, hp, out)
     total = int(hp["n_timesteps"])
     n_envs = int(hp["n_envs"])
     torch.set_num_threads(args.threads)
@@ -883,20 +885,18 @@ def _pretrain(model: Any, args: TrainArgs, hp: dict[str, Any], out: Path) -> Non
     (out / "pretrain.json").write_text(json.dumps(record, default=float))
 
 
-def _train_fitted_q(args: TrainArgs, hp: dict[str, Any], out: Path) -> dict[str, Any]:
-    """``--algo fitted_q`` (``agents.fitted_q``): Monte-Carlo candidate values along behaviour
-    episodes (reset seeds ``PRETRAIN_SEED_BASE + seed·10^3 + i``, until ``n_timesteps`` states),
-    then the value network's fit; the bundle is written to ``OUT/`` and ``OUT/best/`` alike."""
+def _train_offline(args: TrainArgs, hp: dict[str, Any], out: Path) -> dict[str, Any]:
+    """``--algo fitted_q`` / ``safety_critic``: data from episodes reset with seeds
+    ``PRETRAIN_SEED_BASE + seed·10^3 + i`` until ``n_timesteps`` decisions, then a supervised fit
+    (``agents.fitted_q`` / ``agents.safety_critic``); the bundle goes to ``OUT/`` and
+    ``OUT/best/`` alike (there is no model selection)."""
     import gymnasium as gym
-    import numpy as np
 
     from agents.bundle import make_manifest, write_bundle
-    from agents.cli import PRETRAIN_SEED_BASE
-    from agents.fitted_q import FittedQ, QTargets, collect_q_targets, fit_q
     from agents.learned import discrete_wrapper
 
     if args.resume:
-        raise ValueError("--resume: a fitted_q run is not resumable; train it again")
+        raise ValueError(f"--resume: a {args.algo} run is not resumable; train it again")
     if args.overwrite:
         clear_run(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -904,39 +904,12 @@ def _train_fitted_q(args: TrainArgs, hp: dict[str, Any], out: Path) -> dict[str,
     (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
     env = gym.make(args.env, **dict(hp["env_kwargs"]))
     grid = discrete_wrapper(env, **dict(hp["discrete"]))
-    collect = dict(hp.get("collect") or {})
     start = time.perf_counter()
-    parts, states, episode = [], 0, 0
-    while states < int(hp["n_timesteps"]):
-        part, _ = collect_q_targets(
-            env, grid, episodes=1, seed0=PRETRAIN_SEED_BASE + args.seed * 10**3 + episode,
-            horizon=int(collect.get("horizon", 8)), gamma=float(collect.get("gamma", 0.95)),
-            oracle_mix=float(collect.get("oracle_mix", 0.5)), seed=args.seed * 10**3 + episode,
-        )  # fmt: skip
-        parts.append(part)
-        states += len(part)
-        episode += 1
-        if episode >= 1000:
-            break
-    data = QTargets(
-        np.concatenate([p.obs for p in parts]), np.concatenate([p.values for p in parts])
-    )
-    np.savez_compressed(out / "q_targets.npz", obs=data.obs, values=data.values)
-    kwargs = {k: hp[k] for k in algo_defaults("fitted_q") if k in hp}
-    if "hidden" in kwargs:
-        kwargs["hidden"] = tuple(kwargs["hidden"])
-    model = FittedQ(
-        env.observation_space, int(grid.action_space.n), grid.base_index, seed=args.seed, **kwargs
-    )
-    fit = dict(hp.get("fit") or {})
-    history = fit_q(
-        model, data, epochs=int(fit.get("epochs", 60)), batch_size=int(fit.get("batch_size", 256)),
-        lr=float(fit.get("learning_rate", 1e-3)), weight_decay=float(fit.get("weight_decay", 1e-5)),
-        seed=args.seed,
-    )  # fmt: skip
+    fit_model = _fit_fitted_q if args.algo == "fitted_q" else _fit_safety_critic
+    model, record = fit_model(args, hp, env, grid)
     wall = time.perf_counter() - start
     manifest = make_manifest(
-        algo="fitted_q",
+        algo=args.algo,
         designator=args.name or Path(str(args.hyperparams)).stem,
         env_id=args.env,
         env_kwargs=hp["env_kwargs"],
@@ -948,21 +921,105 @@ def _train_fitted_q(args: TrainArgs, hp: dict[str, Any], out: Path) -> dict[str,
     env.close()
     write_bundle(out, model, None, manifest)
     write_bundle(out / "best", model, None, manifest)
-    (out / "fit.json").write_text(json.dumps({"episodes": episode, **history}))
+    (out / "fit.json").write_text(json.dumps(record, default=float))
     summary = {
         "env_id": args.env,
-        "algo": "fitted_q",
+        "algo": args.algo,
         "designator": manifest["designator"],
-        "num_timesteps": len(data),
+        "num_timesteps": int(model.num_timesteps),
         "resumed_from": None,
         "wall_time_s": round(wall, 2),
-        "steps_per_s": round(len(data) / wall, 1) if wall > 0 else None,
+        "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None,
         "n_envs": 1,
         "seed": args.seed,
-        "validation_loss": min(history["validation"]) if history["validation"] else None,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def _offline_kwargs(algo: str, hp: dict[str, Any]) -> dict[str, Any]:
+    kwargs = {k: hp[k] for k in algo_defaults(algo) if k in hp}
+    if "hidden" in kwargs:
+        kwargs["hidden"] = tuple(kwargs["hidden"])
+    return kwargs
+
+
+def _fit_settings(hp: dict[str, Any], epochs: int, weight_decay: float) -> dict[str, Any]:
+    fit = dict(hp.get("fit") or {})
+    return {
+        "epochs": int(fit.get("epochs", epochs)),
+        "batch_size": int(fit.get("batch_size", 256)),
+        "lr": float(fit.get("learning_rate", 1e-3)),
+        "weight_decay": float(fit.get("weight_decay", weight_decay)),
+    }
+
+
+def _fit_fitted_q(args: TrainArgs, hp: dict[str, Any], env: Any, grid: Any) -> tuple[Any, Any]:
+    import numpy as np
+
+    from agents.cli import PRETRAIN_SEED_BASE
+    from agents.fitted_q import FittedQ, QTargets, collect_q_targets, fit_q
+
+    collect = dict(hp.get("collect") or {})
+    parts, states, episode = [], 0, 0
+    while states < int(hp["n_timesteps"]) and episode < 1000:
+        part, _ = collect_q_targets(
+            env, grid, episodes=1, seed0=PRETRAIN_SEED_BASE + args.seed * 10**3 + episode,
+            horizon=int(collect.get("horizon", 8)), gamma=float(collect.get("gamma", 0.95)),
+            oracle_mix=float(collect.get("oracle_mix", 0.5)),
+            terminal_per_step=float(collect.get("terminal_per_step", 1.0)),
+            seed=args.seed * 10**3 + episode,
+        )  # fmt: skip
+        parts.append(part)
+        states += len(part)
+        episode += 1
+    data = QTargets(
+        np.concatenate([p.obs for p in parts]), np.concatenate([p.values for p in parts])
+    )
+    model = FittedQ(
+        env.observation_space,
+        int(grid.action_space.n),
+        grid.base_index,
+        seed=args.seed,
+        **_offline_kwargs("fitted_q", hp),
+    )
+    history = fit_q(model, data, seed=args.seed, **_fit_settings(hp, 60, 1e-5))
+    return model, {"episodes": episode, **history}
+
+
+def _fit_safety_critic(args: TrainArgs, hp: dict[str, Any], env: Any, grid: Any) -> tuple[Any, Any]:
+    import numpy as np
+
+    from agents import make_designator
+    from agents.cli import PRETRAIN_SEED_BASE
+    from agents.safety_critic import RiskLabels, SafetyCritic, collect_risk_labels, fit_risk
+
+    collect = dict(hp.get("collect") or {})
+    base = make_designator(str(hp["discrete"]["base"]), env)
+    parts, states, episode = [], 0, 0
+    while states < int(hp["n_timesteps"]) and episode < 1000:
+        part = collect_risk_labels(
+            env, base, episodes=1, seed0=PRETRAIN_SEED_BASE + args.seed * 10**3 + episode,
+            lookahead=int(collect.get("lookahead", 2)),
+        )  # fmt: skip
+        parts.append(part)
+        states += len(part)
+        episode += 1
+    data = RiskLabels(
+        np.concatenate([p.obs for p in parts]), np.concatenate([p.labels for p in parts])
+    )
+    if grid.none_index is None:
+        raise ValueError("safety_critic needs discrete.include_none: true (its recovery action)")
+    model = SafetyCritic(
+        env.observation_space,
+        int(grid.action_space.n),
+        grid.base_index,
+        grid.none_index,
+        seed=args.seed,
+        **_offline_kwargs("safety_critic", hp),
+    )
+    history = fit_risk(model, data, seed=args.seed, **_fit_settings(hp, 25, 1e-4))
+    return model, {"episodes": episode, "positives": int(data.labels.sum()), **history}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

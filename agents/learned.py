@@ -40,6 +40,7 @@ ALGORITHMS: dict[str, tuple[str, str]] = {
     "sac": ("stable_baselines3", "SAC"),
     "maskable_ppo": ("sb3_contrib", "MaskablePPO"),
     "fitted_q": ("agents.fitted_q", "FittedQ"),
+    "safety_critic": ("agents.safety_critic", "SafetyCritic"),
 }
 """``--algo`` name → (module, class) of the Stable-Baselines3 / sb3-contrib algorithm."""
 

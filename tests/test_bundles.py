@@ -293,6 +293,7 @@ default:
         ),
         ("sac", "  learning_starts: 32\n  buffer_size: 1000\n  batch_size: 32\n"),
         ("fitted_q", None),
+        ("safety_critic", None),
     ],
 )
 def test_each_algorithm_trains_and_evaluates_as_a_bundle(
@@ -300,11 +301,15 @@ def test_each_algorithm_trains_and_evaluates_as_a_bundle(
 ) -> None:
     from agents.learned import algorithm_class
 
+    own = {
+        "fitted_q": "  collect: {horizon: 1}\n",
+        "safety_critic": "  collect: {lookahead: 2}\n  threshold: 0.3\n",
+    }
     text = (
         SMALL + extra
         if extra is not None
-        else "default:\n  n_timesteps: 20\n  n_envs: 1\n  collect: {horizon: 1}\n"
-        "  discrete: {base: pursuit, n_directions: 4, radii: [0.3]}\n  fit: {epochs: 2}\n"
+        else "default:\n  n_timesteps: 20\n  n_envs: 1\n  fit: {epochs: 2}\n"
+        "  discrete: {base: pursuit, n_directions: 4, radii: [0.3]}\n" + own[algo]
     )
     (tmp_path / f"{algo}.yml").write_text(text)
     out = tmp_path / "run"
@@ -313,7 +318,7 @@ def test_each_algorithm_trains_and_evaluates_as_a_bundle(
         "--out", str(out), "--name", f"my_{algo}",
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    steps = 20 if algo == "fitted_q" else 128
+    steps = 20 if extra is None else 128
     assert algorithm_class(algo).load(out / "model.zip", device="cpu").num_timesteps >= steps
     proc = run(
         "evaluate.py", "--designators", "pursuit", "--episodes", "2", "--model", str(out),
