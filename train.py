@@ -760,11 +760,11 @@ def train(args: TrainArgs) -> dict[str, Any]:
 
     args, hp = prepare(args)
     out = Path(args.out)
+    torch.set_num_threads(args.threads)
     if args.algo in OFFLINE_ALGOS:
         return _train_offline(args, hp, out)
     total = int(hp["n_timesteps"])
     n_envs = int(hp["n_envs"])
-    torch.set_num_threads(args.threads)
     cls = algorithm_class(args.algo)
 
     if args.overwrite:
