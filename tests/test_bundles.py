@@ -331,3 +331,18 @@ def test_each_algorithm_trains_and_evaluates_as_a_bundle(
     if algo == "maskable_ppo":  # the mask: a masked policy is never rejected (NONE fallback aside)
         assert metrics["restriction_failures_per_episode"] <= 1.0
     assert "paired_difference" in result["comparisons"][f"my_{algo}"]
+
+
+def test_committed_models_verify_and_load() -> None:
+    from agents.bundle import read_bundle
+    from agents.learned import load_policy
+
+    bundles = sorted(p.parent for p in (ROOT / "models").glob("*/*/manifest.json"))
+    assert (ROOT / "models" / "LeaderFollow-v0" / "best") in bundles
+    env = gym.make(ENV_ID)
+    for folder in bundles:
+        bundle = read_bundle(folder)
+        policy = load_policy(folder, env)
+        obs, _ = env.reset(seed=0)
+        policy.reset(seed=0)
+        assert env.action_space.contains(policy(obs, env)), bundle.name
