@@ -69,6 +69,7 @@ def collect_q_targets(
     horizon: int = 8,
     gamma: float = 0.95,
     oracle_mix: float = 0.5,
+    terminal_per_step: float = 1.0,
     seed: int = 0,
     progress: bool = False,
 ) -> tuple[QTargets, dict[str, Any]]:
@@ -82,6 +83,10 @@ def collect_q_targets(
         horizon, gamma: pursuit steps after the candidate's step, and the discount.
         oracle_mix: probability of executing the best-valued candidate (the oracle's choice)
             instead of pursuit's at each step of the behaviour policy.
+        terminal_per_step: a rollout that ends in a collision or a lost leader is charged this
+            much per step left until the time limit (discounted like the step it ended on): the
+            real cost of a terminal step is the rest of the episode, which a short horizon
+            would not see; it makes the few decisions that lead to a collision stand out.
         seed: seeds the behaviour mixture.
 
     Returns:
@@ -91,7 +96,9 @@ def collect_q_targets(
 
     if not 0.0 <= oracle_mix <= 1.0:
         raise ValueError(f"oracle_mix must be in [0, 1], got {oracle_mix}")
-    oracle = OracleDesignator(env, PlannerParams(horizon=horizon, gamma=gamma))
+    oracle = OracleDesignator(
+        env, PlannerParams(horizon=horizon, gamma=gamma, terminal_per_step=terminal_per_step)
+    )
     sim = oracle.scratch()
     rng = np.random.default_rng(seed)
     base: Any = env.unwrapped

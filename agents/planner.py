@@ -90,6 +90,12 @@ class PlannerParams:
     gamma: float = 0.95
     samples: int = 3
     respect_time_limit: bool = True
+    sampler: str = "plain"
+    allocation: str = "proportional"
+    aggregate: str = "mean"
+    risk_weight: float = 1.0
+    terminal_penalty: float = 0.0
+    terminal_per_step: float = 0.0
 
     def __post_init__(self) -> None:
         for name, minimum in (("n_angles", 1), ("horizon", 0), ("samples", 1)):
@@ -108,6 +114,11 @@ class PlannerParams:
             raise ValueError(
                 f"PlannerParams.respect_time_limit must be a bool, got {self.respect_time_limit!r}"
             )
+
+        if self.sampler not in ("plain", "informed"):
+            raise ValueError(f"PlannerParams.sampler: {self.sampler!r}")
+        if self.aggregate not in ("mean", "min", "mean-std"):
+            raise ValueError(f"PlannerParams.aggregate: {self.aggregate!r}")
 
     @property
     def n_candidates(self) -> int:
@@ -152,6 +163,8 @@ class _SnapshotSearch(BaseDesignator):
         self.last_actions: NDArray[np.float32] = np.zeros((0, dim), np.float32)
         self.last_scores: FloatArray = np.zeros(0)
         self.last_choice = 0
+        self.last_weights: FloatArray = np.zeros(0)
+        self.last_returns: FloatArray = np.zeros((0, 0))
         self.last_ms = 0.0
         self.decisions = 0
         self.rollouts = 0
@@ -182,8 +195,12 @@ class _SnapshotSearch(BaseDesignator):
         return np.concatenate((first[None, :], self._fixed), axis=0)
 
     def start_states(self, state: EnvState, obs: NDArray[np.floating]) -> list[EnvState]:
-        """The states every candidate is rolled out from (subclasses)."""
+        """The states every candidate is rolled out from (subclasses); their weights (summing to
+        1) are left in ``last_weights``."""
         raise NotImplementedError
+
+    def observe(self, state: EnvState, obs: NDArray[np.floating]) -> None:
+        """Called at every decision, the scratch env restored to the real state (subclasses)."""
 
     def act(self, obs: NDArray[np.floating], env: gym.Env | None = None) -> NDArray[np.float32]:
         real = self._require_env(env)
@@ -199,6 +216,7 @@ class _SnapshotSearch(BaseDesignator):
         actions = self.candidates(obs)
         sim = self.scratch()
         sim.set_state(state)
+        self.observe(state, obs)
         ok = np.asarray(sim.check_waypoints(actions).ok, dtype=bool)
         scores = np.full(actions.shape[0], -np.inf)
         options = np.flatnonzero(ok).tolist()
@@ -208,8 +226,20 @@ class _SnapshotSearch(BaseDesignator):
             choice = options[0]
         else:
             starts = self.start_states(state, obs)
-            for i in options:
-                scores[i] = sum(self._rollout(s, actions[i], limit) for s in starts) / len(starts)
+            returns = np.array(
+                [[self._rollout(s, actions[i], limit) for s in starts] for i in options]
+            )
+            self.last_returns = returns
+            wts = self.last_weights
+            agg = self.params.aggregate
+            mean = returns @ wts
+            if agg == "mean":
+                scores[options] = mean
+            elif agg == "min":
+                scores[options] = returns.min(axis=1)
+            else:
+                std = np.sqrt(np.maximum(((returns - mean[:, None]) ** 2) @ wts, 0.0))
+                scores[options] = mean - self.params.risk_weight * std
             choice = options[int(np.argmax(scores[options]))]
         self.last_actions, self.last_scores, self.last_choice = actions, scores, choice
         ms = 1e3 * (time.perf_counter() - t_start)
@@ -228,14 +258,17 @@ class _SnapshotSearch(BaseDesignator):
             steps = max(1, min(steps, limit))
         gamma = self.params.gamma
         obs, reward, terminated, _, _ = sim.step(action)
-        total, weight = float(reward), 1.0
+        total, weight, taken = float(reward), 1.0, 1
         act = self.pursuit.act
-        for _ in range(steps - 1):
-            if terminated:
-                break
+        while taken < steps and not terminated:
             weight *= gamma
             obs, reward, terminated, _, _ = sim.step(act(obs))
             total += weight * float(reward)
+            taken += 1
+        if terminated:
+            p = self.params
+            rest = max(limit - taken, 0) if limit is not None else 0
+            total -= weight * (p.terminal_penalty + p.terminal_per_step * rest)
         return total
 
 
@@ -249,7 +282,42 @@ class OracleDesignator(_SnapshotSearch):
     name = "oracle"
 
     def start_states(self, state: EnvState, obs: NDArray[np.floating]) -> list[EnvState]:
+        self.last_weights = np.ones(1)
         return [state]
+
+
+_SAME_VELOCITY = 1e-3  # [m/s] observed velocities closer than this (per component): one leg
+_REVERSE_TOL = 0.35  # [rad] a new leg within this of the previous one's heading + pi: a reversal
+_W_TOP = float(np.nextafter(1.0, 0.0))  # a length draw ``w`` giving the longest leg / pause
+
+
+class _Prescribed(np.random.Generator):
+    """A PCG64 generator whose first ``random`` draws are the given values, then its own stream.
+
+    It hands :meth:`Leader.resample <trajext_gym.world.leader.Leader.resample>` chosen values
+    for its documented first draws (the model, ``u``, ``w``); every later draw is the bit
+    generator's own. A snapshot of an env holding it copies the bit generator only
+    (``EnvState``), i.e. a plain generator continuing the same stream.
+    """
+
+    def __init__(self, seed: int, head: list[float]) -> None:
+        super().__init__(np.random.PCG64(seed))
+        self._head = head
+
+    def random(self, size: Any = None, dtype: Any = np.float64, out: Any = None) -> Any:  # type: ignore[override]
+        head = self._head
+        if not head or out is not None:
+            return super().random(size, dtype, out)
+        if size is None:
+            return head.pop(0)
+        n = int(np.prod(size))
+        values = [head.pop(0) if head else float(super().random()) for _ in range(n)]
+        return np.asarray(values, dtype=dtype).reshape(size)
+
+    @property
+    def prescribed_left(self) -> int:
+        """Prescribed draws not consumed yet."""
+        return len(self._head)
 
 
 class PlannerDesignator(_SnapshotSearch):
@@ -266,11 +334,25 @@ class PlannerDesignator(_SnapshotSearch):
         seed: int | None = None,
     ) -> None:
         super().__init__(env, params, pursuit, seed)
-        self._leader_heading: float | None = None
+        w = self.config.world_config
+        self._cum_models = np.cumsum(w.leader_model_probs).tolist()
+        self._forget()
+
+    def _forget(self) -> None:
+        self._leader_heading: float | None = None  # (sampler "plain")
+        self._heading_seen: float | None = None  # heading of the last leg seen moving [rad]
+        self._t_seen: float | None = None  # the last decision time the leader was seen [s]
+        self._visible = False
+        self._moving = False
+        self._position = np.zeros(2)
+        # the moving leg seen now: velocity, first seen (time, position), the last time the
+        # leader was seen before (the leg began in (t_before, t_first]), kind "walk"/"reverse"
+        self._leg: tuple[tuple[float, float], float, FloatArray, float | None, str] | None = None
+        self._stand: tuple[float, float | None] | None = None  # standing since (t, t_before)
 
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)
-        self._leader_heading = None
+        self._forget()
 
     def observed_leader(self, obs: NDArray[np.floating]) -> tuple[FloatArray, FloatArray]:
         """The leader's position [m] and velocity [m/s] in the world frame as the observation
@@ -287,19 +369,140 @@ class PlannerDesignator(_SnapshotSearch):
         velocity = rot @ d["leader_velocity"]
         return position, velocity
 
+    def observe(self, state: EnvState, obs: NDArray[np.floating]) -> None:
+        """Track the leader's current leg (or pause) through the observations.
+
+        Called at every decision with the scratch env restored to the real state. A leg is
+        recognised by its velocity (constant along a leg; the same velocity after a wait for
+        the robot is the same leg resumed); a new leg heading back (within 0.35 rad of the
+        last heading + pi) is a reversal's leg walked back.
+        """
+        t = float(state.t)
+        t_before = self._t_seen
+        self._visible = bool(self.codec.decode(obs)["leader_visible"][0] > 0.5)
+        if not self._visible:
+            return  # (the observation repeats the last seen values: nothing new)
+        self._t_seen = t
+        position, velocity = self.observed_leader(obs)
+        self._position = position
+        vx, vy = velocity.tolist()
+        self._moving = math.hypot(vx, vy) > 1e-6  # (a standing leader's velocity is exactly 0)
+        if not self._moving:
+            if self._stand is None:
+                self._stand = (t, t_before)
+            return
+        self._stand = None
+        leg = self._leg
+        if (
+            leg is not None
+            and abs(leg[0][0] - vx) <= _SAME_VELOCITY
+            and abs(leg[0][1] - vy) <= _SAME_VELOCITY
+        ):
+            return
+        heading = math.atan2(vy, vx)
+        kind = "walk"
+        if self._heading_seen is not None:
+            turn = (heading - self._heading_seen) % (2.0 * math.pi)
+            if abs(turn - math.pi) <= _REVERSE_TOL:
+                kind = "reverse"
+        self._heading_seen = heading
+        self._leg = ((vx, vy), t, position.copy(), t_before, kind)
+
+    def sample_plan(self, state: EnvState) -> list[tuple[list[float], float]]:
+        """Per sample: the prescribed first draws of its :meth:`Leader.resample` and its weight.
+
+        Call after :meth:`observe` of the decision.
+        """
+        S = self.params.samples
+        rng = self.rng
+        w = self.config.world_config
+        per_leg = w.leader_mix == "per_leg"
+        t = float(state.t)
+        # what is known of the current leg (or pause): elapsed part, its bounds, its kind
+        lengths: tuple[float, float] | None = None
+        elapsed = gap = 0.0
+        walk_only = False
+        if not self._visible:
+            pass  # (nothing known of the leader's leg now)
+        elif self._moving and self._leg is not None:
+            (vx, vy), t_first, p_first, t_before, kind = self._leg
+            if t_before is not None or t_first == 0.0:  # (else: when it began is unknown)
+                speed = math.hypot(vx, vy)
+                elapsed = float(np.hypot(*(self._position - p_first)))
+                gap = speed * (t_first - t_before) if t_before is not None else 0.0
+                lengths = w.leader_reverse_length if kind == "reverse" else w.leader_leg_length
+                walk_only = kind == "reverse" and per_leg
+        elif not self._moving and self._stand is not None:
+            t_first, t_before = self._stand
+            if t_before is not None or t_first == 0.0:
+                elapsed = t - t_first
+                gap = (t_first - t_before) if t_before is not None else 0.0
+                lengths = w.leader_pause
+        # model strata: (u0 interval, probability) of every model that can come
+        cum = [0.0, *self._cum_models]
+        cum[-1] = 1.0
+        strata = [(cum[k], cum[k + 1]) for k in range(len(cum) - 1) if cum[k + 1] > cum[k]]
+        if walk_only:
+            strata = strata[:1]
+        probs = [hi - lo for lo, hi in strata]
+        if S < len(strata):  # fewer samples than models: one stratum of width 1/S each
+            strata = [(k / S, (k + 1) / S) for k in range(S)]
+            probs, counts = [1.0] * S, [1] * S
+        else:
+            counts = [1] * len(strata)
+            for j in range(S - len(strata)):
+                if self.params.allocation == "equal":  # the rarer models first
+                    order = sorted(range(len(strata)), key=lambda i: probs[i])
+                    k = order[j % len(strata)]
+                else:
+                    k = max(range(len(strata)), key=lambda i: probs[i] / counts[i])
+                counts[k] += 1
+        plan: list[tuple[list[float], float]] = []
+        for (lo, hi), prob, n in zip(strata, probs, counts, strict=True):
+            order = rng.permutation(n)
+            for k in range(n):
+                u0 = lo + (hi - lo) * (k + float(rng.random())) / n
+                head = [u0]
+                v = (int(order[k]) + float(rng.random())) / n
+                if lengths is not None:
+                    a = elapsed + gap * float(rng.random())
+                    l_lo, l_hi = lengths
+                    if a < l_hi:
+                        start = max(l_lo, a)
+                        rest = start + v * (l_hi - start) - a
+                        d_lo, d_hi = w.leader_leg_length if self._moving else w.leader_pause
+                        top = d_lo + (d_hi - d_lo) * _W_TOP
+                        head += [min(rest / top, _W_TOP), _W_TOP]
+                plan.append((head, prob / n))
+        return plan
+
     def start_states(self, state: EnvState, obs: NDArray[np.floating]) -> list[EnvState]:
         sim = self.scratch()  # (act restored it to ``state``: the robot's pose is read there)
         position, velocity = self.observed_leader(obs)
         vx, vy = velocity.tolist()
         if math.hypot(vx, vy) > 1e-6:  # (a standing leader's observed velocity is exactly 0)
             self._leader_heading = math.atan2(vy, vx)
+        heading = self._leader_heading if self.params.sampler == "plain" else self._heading_seen
         out = []
-        for seed in self.rng.integers(0, 2**63 - 1, size=self.params.samples).tolist():
+        seeds = self.rng.integers(0, 2**63 - 1, size=self.params.samples).tolist()
+        if self.params.sampler == "plain":
+            plan: list[tuple[list[float], float]] = [([], 1.0)] * len(seeds)
+        else:
+            plan = self.sample_plan(state)
+        weights = []
+        for seed, (head, weight) in zip(seeds, plan, strict=True):
             sim.set_state(state)
-            g = np.random.default_rng(seed)
+            g: np.random.Generator = (
+                _Prescribed(seed, list(head)) if head else np.random.default_rng(seed)
+            )
             sim.np_random = g  # the env passes it to the leader at every step
-            sim.world.resample_leader(position, velocity, g, heading=self._leader_heading)
+            sim.world.resample_leader(position, velocity, g, heading=heading)
+            if isinstance(g, _Prescribed) and g.prescribed_left:
+                raise RuntimeError("Leader.resample no longer draws model, u, w first")
             out.append(sim.get_state())
+            weights.append(weight)
+        w = np.asarray(weights)
+        self.last_weights = w / w.sum()
         return out
 
 

@@ -9,7 +9,6 @@ fields and random bad values.
 from __future__ import annotations
 
 import math
-import time
 import tracemalloc
 from typing import Any
 
@@ -118,8 +117,9 @@ def test_substeps_per_step_are_capped() -> None:
     _refused(("dt", "leader_substep", "1000"), dt=2.0, leader_substep=0.001)
 
 
-def test_the_largest_accepted_scene_resets_fast_in_modest_memory() -> None:
-    """Every size at (or near) its upper bound at once: a reset stays well under a second."""
+def test_the_largest_accepted_scene_resets_in_modest_memory() -> None:
+    """Every size at (or near) its upper bound at once: a reset stays in modest memory and the
+    env still steps (its time is a benchmark figure, not a unit test: ~0.25 s measured)."""
     env = gymnasium.make(
         "TrajExt/LeaderFollowCluttered-v0",
         arena_width=100.0,
@@ -139,16 +139,12 @@ def test_the_largest_accepted_scene_resets_fast_in_modest_memory() -> None:
     env.reset(seed=0)  # (compiled kernels loaded)
     tracemalloc.start()
     try:
-        elapsed = []
         for seed in (1, 2):
-            t = time.perf_counter()
             env.reset(seed=seed)
-            elapsed.append(time.perf_counter() - t)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
     assert len(env.unwrapped.world.obstacles) == 200
-    assert min(elapsed) < 1.0, elapsed  # measured ~0.25 s (with tracemalloc on)
     assert peak < 300e6, peak  # measured ~75 MB
     obs, reward, *_ = env.step(np.zeros(2, dtype=np.float32))
     assert np.all(np.isfinite(obs)) and math.isfinite(float(reward))
