@@ -1,4 +1,4 @@
-"""``import trajext_gym.core`` stays numpy-only (DESIGN.md, "Layers")."""
+"""``import trajext_gym.core`` stays numpy-only (docs/ARCHITECTURE.md, the layers)."""
 
 from __future__ import annotations
 
