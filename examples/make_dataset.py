@@ -14,10 +14,9 @@ reseeded with the same number, so a dataset is repeatable bit for bit. Minari's
 ``DataCollector`` records observations, actions, rewards, terminations, truncations and every
 ``info`` entry (``record_infos=True``) together with each episode's seed and the env spec
 (id and ``gymnasium.make`` kwargs), so ``minari.load_dataset(ID).recover_environment()`` makes
-the env again. One ``info`` entry is stored in another form: ``failed_restrictions``, a tuple
-of names of varying length, becomes a fixed ``(len(VIOLATION_NAMES),)`` bool vector in
-:data:`trajext_gym.envs.VIOLATION_NAMES` order (Minari stacks each info entry over the steps,
-so every entry must keep one shape).
+the env again. Every ``info`` entry keeps one shape over the steps (the violations are the
+fixed bool vector ``violation_mask`` over :data:`trajext_gym.envs.VIOLATION_NAMES`), so the
+plain ``DataCollector`` stores them as they are.
 
 The dataset goes to ``--out`` or else ``$MINARI_DATASETS_PATH`` or else
 ``~/.minari/datasets`` (Minari's own rule), as ``<root>/<dataset id>/``. Every input is checked
@@ -135,29 +134,6 @@ def import_minari() -> Any:
     return minari
 
 
-def step_data_callback() -> type:
-    """Minari ``StepDataCallback`` that stores ``failed_restrictions`` as a fixed bool vector
-    over :data:`~trajext_gym.envs.VIOLATION_NAMES` (every other entry as the env gives it)."""
-    from minari.data_collector.callbacks import StepDataCallback
-
-    from trajext_gym.envs import VIOLATION_NAMES
-
-    class TrajExtStepData(StepDataCallback):
-        def __call__(self, env: Any, **kwargs: Any) -> Any:
-            data = super().__call__(env, **kwargs)
-            info = dict(data["info"])
-            failed = info.get("failed_restrictions")
-            if isinstance(failed, tuple):
-                unknown = set(failed) - set(VIOLATION_NAMES)
-                if unknown:
-                    raise ValueError(f"failed_restrictions has unknown names {sorted(unknown)}")
-                info["failed_restrictions"] = np.array([n in failed for n in VIOLATION_NAMES])
-            data["info"] = info
-            return data
-
-    return TrajExtStepData
-
-
 def datasets_root(out: str | None) -> Path:
     """Where Minari reads and writes datasets: ``--out``, ``$MINARI_DATASETS_PATH`` or the default."""
     if out is not None:
@@ -208,9 +184,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_env_matches(bundle, env)
     root.mkdir(parents=True, exist_ok=True)
     os.environ["MINARI_DATASETS_PATH"] = str(root)  # read by DataCollector and create_dataset
-    collector = minari.DataCollector(
-        env, step_data_callback=step_data_callback(), record_infos=True
-    )
+    collector = minari.DataCollector(env, record_infos=True)
     first = dataset_seed(args.seed, 0)
     designator: Any
     if args.model is not None:
@@ -241,8 +215,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{args.episodes} episodes of the {name!r} designator on {args.env} "
         f"(gymnasium.make kwargs {json.dumps(env_kwargs, sort_keys=True)}), made by trajext-gym's "
         f"examples/make_dataset.py --seed {args.seed}: episode i reset with seed "
-        f"{DATASET_SEED_BASE} + {args.seed}*{MAX_EPISODES} + i. infos: every env info entry; "
-        "failed_restrictions as a bool vector over trajext_gym.envs.VIOLATION_NAMES."
+        f"{DATASET_SEED_BASE} + {args.seed}*{MAX_EPISODES} + i. infos: every env info entry "
+        "(violation_mask: a bool vector over trajext_gym.envs.VIOLATION_NAMES)."
     )
     with warnings.catch_warnings():  # Minari's advice to fill optional metadata (--author ...)
         warnings.filterwarnings("ignore", message=r".*is set to None", category=UserWarning)

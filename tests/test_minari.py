@@ -1,7 +1,7 @@
 """examples/make_dataset.py: a Minari dataset of designator episodes, loaded back and replayed.
 
-Needs the ``minari`` extra (Minari, h5py and jax, which its ``DataCollector`` uses); skipped
-without it (it is not part of the dev install: jax is large).
+Needs the ``minari`` extra (Minari, h5py and jax, which its ``DataCollector`` uses), part of the
+dev install; skipped without it.
 """
 
 from __future__ import annotations
@@ -98,10 +98,10 @@ def test_loads_back_with_episode_count_shapes_and_infos(dataset: Any) -> None:
         assert ep.terminations[-1] or ep.truncations[-1]
         infos = ep.infos  # reset info first, then one per step
         assert infos["cost"].shape == (n + 1,)
-        assert infos["failed_restrictions"].shape == (n + 1, len(VIOLATION_NAMES))
-        assert infos["failed_restrictions"].dtype == bool
+        assert infos["violation_mask"].shape == (n + 1, len(VIOLATION_NAMES))
+        assert infos["violation_mask"].dtype == bool
         np.testing.assert_array_equal(
-            infos["failed_restrictions"].any(axis=1), infos["restriction_failed"]
+            infos["violation_mask"].any(axis=1), infos["restriction_failed"]
         )
         assert infos["rewards"].keys() == set(trajext_gym.envs.REWARD_TERMS)
         assert infos["state"][0] in ("STOP", b"STOP")  # h5py gives strings back as bytes
@@ -182,3 +182,34 @@ def test_bad_input_is_a_one_line_error_before_any_work(
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+@pytest.mark.filterwarnings("ignore:.*is set to None:UserWarning")  # optional metadata
+@pytest.mark.parametrize("env_id", ["TrajExt/LeaderFollow-v0", "TrajExt/LeaderFollowOpen-v0"])
+def test_plain_data_collector_records_every_info_entry(
+    env_id: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Minari's own ``DataCollector(record_infos=True)`` on ``gymnasium.make``, no callback:
+    reset and step infos have the same keys and every entry one shape."""
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
+    collector = minari.DataCollector(
+        gymnasium.make(env_id, max_episode_steps=12), record_infos=True
+    )
+    rng = np.random.default_rng(0)
+    for seed in (0, 1):
+        collector.reset(seed=seed)
+        while True:
+            _, _, term, trunc, _ = collector.step(rng.uniform(-1, 1, 2).astype(np.float32))
+            if term or trunc:
+                break
+    dataset = collector.create_dataset(
+        dataset_id="trajext/plain/random-v0", algorithm_name="random"
+    )
+    collector.close()
+    episodes = list(dataset.iterate_episodes())
+    assert len(episodes) == 2
+    for ep in episodes:
+        n = len(ep.rewards)
+        assert ep.infos["violation_mask"].shape == (n + 1, len(VIOLATION_NAMES))
+        assert ep.infos["restriction_failed"].shape == (n + 1,)
+        assert set(ep.infos["rewards"]) == set(trajext_gym.envs.REWARD_TERMS)

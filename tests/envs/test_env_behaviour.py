@@ -11,7 +11,13 @@ import pytest
 from gymnasium.utils.env_checker import data_equivalence
 
 from trajext_gym.core.extender import ExtenderState
-from trajext_gym.envs import REWARD_TERMS, VIOLATION_NAMES, LeaderFollowEnv, RewardWeights
+from trajext_gym.envs import (
+    REWARD_TERMS,
+    VIOLATION_NAMES,
+    LeaderFollowEnv,
+    RewardWeights,
+    violation_names,
+)
 
 ID = "TrajExt/LeaderFollow-v0"
 
@@ -219,7 +225,8 @@ def test_infeasible_waypoint_is_rejected_with_the_reason_and_the_penalty(make_en
     _, reward, term, _, info = env.step(a)
     assert not term
     assert info["restriction_failed"] and not info["accepted"]
-    assert info["failed_restrictions"] == chk.violations
+    assert violation_names(info["violation_mask"]) == chk.violations
+    assert info["violation_mask"].shape == (len(VIOLATION_NAMES),)
     assert info["rewards"]["rejection"] == -env.config.reward.rejection
     assert info["cost"] == 1.0
     assert set(info["rewards"]) == set(REWARD_TERMS)
@@ -278,7 +285,7 @@ def test_with_m3_a_rejection_coasts_to_the_stop_point(make_env: Any, feasible: A
     _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
     # coasting: no candidate exists, the action is ignored without a rejection penalty
     assert info["coasting"] and not info["accepted"] and not info["restriction_failed"]
-    assert info["failed_restrictions"] == () and info["rewards"]["rejection"] == 0.0
+    assert not info["violation_mask"].any() and info["rewards"]["rejection"] == 0.0
     assert ext.t >= stop_time - 1e-9 and info["stopped"]
     np.testing.assert_allclose(env.robot_position, stop_point, atol=1e-9)
 
@@ -311,7 +318,7 @@ def test_check_waypoint_predicts_step_and_changes_nothing(make_env: Any) -> None
         assert data_equivalence(ra, rb, exact=True)
         info = ra[4]
         assert info["accepted"] == chk.ok
-        assert info["failed_restrictions"] == chk.violations
+        assert violation_names(info["violation_mask"]) == chk.violations
         seen_ok |= chk.ok
         seen_bad |= not chk.ok
         if ra[2] or ra[3]:
@@ -436,7 +443,7 @@ def test_without_the_sweep_driving_into_a_wall_terminates(make_env: Any) -> None
     for _ in range(150):
         _, _, term, _, info = without.step(forward)
         _, _, t2, _, i2 = with_sweep.step(forward)
-        swept_rejects += "collision" in i2["failed_restrictions"]
+        swept_rejects += "collision" in violation_names(i2["violation_mask"])
         assert i2["collision_with"] in ("", "leader")
         if t2:
             with_sweep.reset(seed=4)

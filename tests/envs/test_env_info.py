@@ -10,7 +10,13 @@ import gymnasium
 import numpy as np
 import pytest
 
-from trajext_gym.envs import REWARD_TERMS, LeaderFollowEnv
+from trajext_gym.envs import (
+    REWARD_TERMS,
+    VIOLATION_NAMES,
+    LeaderFollowEnv,
+    violation_mask,
+    violation_names,
+)
 from trajext_gym.envs import render as render_module
 from trajext_gym.envs.leader_follow import LastStep
 
@@ -70,7 +76,8 @@ def test_reset_info_values_are_neutral() -> None:
             "is_success",
         )
     )
-    assert info["failed_restrictions"] == () and info["collision_with"] == ""
+    assert info["violation_mask"].dtype == np.bool_ and not info["violation_mask"].any()
+    assert info["collision_with"] == ""
     assert info["cost"] == 0.0 and info["rewards"] == dict.fromkeys(REWARD_TERMS, 0.0)
     assert info["leader_visible"]
     d = float(np.hypot(*(raw.world.leader.position - raw.robot_position)))
@@ -93,7 +100,8 @@ def test_last_step_is_a_frozen_record_of_what_info_reports(make_env: Any) -> Non
         np.testing.assert_array_equal(last.action, np.clip(a, -1, 1))
         np.testing.assert_array_equal(last.waypoint, info["waypoint"])
         assert last.accepted == info["accepted"] and last.rejected == info["restriction_failed"]
-        assert last.failed_checks == info["failed_restrictions"]
+        assert last.failed_checks == violation_names(info["violation_mask"])
+        np.testing.assert_array_equal(violation_mask(last.failed_checks), info["violation_mask"])
         assert last.collision_with == info["collision_with"]
         assert last.distance_to_leader == info["distance_to_leader"]
         assert last.leader_visible == info["leader_visible"]
@@ -116,3 +124,34 @@ def test_last_step_is_a_frozen_record_of_what_info_reports(make_env: Any) -> Non
 def test_the_renderer_reads_only_public_state() -> None:
     source = inspect.getsource(render_module)
     assert "env._" not in source
+
+
+def test_violation_mask_and_names_round_trip_and_refuse_bad_input() -> None:
+    for names in [(), ("speed",), ("curvature", "collision"), VIOLATION_NAMES]:
+        mask = violation_mask(names)
+        assert mask.shape == (len(VIOLATION_NAMES),) and mask.dtype == np.bool_
+        assert violation_names(mask) == tuple(n for n in VIOLATION_NAMES if n in names)
+    with pytest.raises(ValueError, match="unknown violation 'speeding'"):
+        violation_mask(("speeding",))
+    with pytest.raises(ValueError, match="bool array of shape"):
+        violation_names(np.zeros(len(VIOLATION_NAMES)))  # floats, not a mask
+    with pytest.raises(ValueError, match="bool array of shape"):
+        violation_names(np.zeros(3, dtype=bool))
+
+
+def test_info_violation_mask_has_one_shape_on_every_step_and_reset() -> None:
+    """Dataset recorders and vector envs stack every info entry: its shape must not vary."""
+    env = gymnasium.make("TrajExt/LeaderFollow-v0")
+    _, info = env.reset(seed=1)
+    shapes = {info["violation_mask"].shape}
+    rng = np.random.default_rng(1)
+    rejected = 0
+    for _ in range(60):
+        _, _, term, trunc, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+        shapes.add(info["violation_mask"].shape)
+        assert info["violation_mask"].any() == info["restriction_failed"]
+        rejected += info["restriction_failed"]
+        if term or trunc:
+            env.reset()
+    assert shapes == {(len(VIOLATION_NAMES),)} and rejected > 0
+    env.close()

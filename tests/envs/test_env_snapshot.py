@@ -181,6 +181,7 @@ def test_snapshot_covers_every_episode_attribute() -> None:
     static = {
         "_action_shape",
         "_no_wps",
+        "_no_violations",
         "_renderer",
         "_snapshot_scene",
         "action_space",

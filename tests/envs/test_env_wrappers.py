@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import trajext_gym  # noqa: F401  (registers the ids)
-from trajext_gym.envs import DiscreteWaypoints
+from trajext_gym.envs import DiscreteWaypoints, violation_names
 
 ENV_ID = "TrajExt/LeaderFollow-v0"
 
@@ -144,7 +144,7 @@ def test_masked_actions_are_never_rejected(stop_action: bool) -> None:
             assert a == 0 and mask.sum() == 1
         _, _, term, trunc, info = env.step(a)
         steps += 1
-        assert info["restriction_failed"] == fallback, (steps, a, info["failed_restrictions"])
+        assert info["restriction_failed"] == fallback, (steps, a, info["violation_mask"])
         if term or trunc:
             env.reset(seed=7 + steps)
     if stop_action:
@@ -168,7 +168,7 @@ def test_unmasked_invalid_action_is_rejected() -> None:
             assert not expected.ok
             _, _, term, trunc, info = env.step(a)
             assert info["restriction_failed"]
-            assert set(info["failed_restrictions"]) == set(expected.violations)
+            assert set(violation_names(info["violation_mask"])) == set(expected.violations)
             rejected += 1
         else:
             _, _, term, trunc, info = env.step(_masked_sample(env, rng))

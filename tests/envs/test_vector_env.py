@@ -111,7 +111,9 @@ def test_native_matches_single_envs_with_the_default_config() -> None:
             assert o.tobytes() == obs[i].tobytes() and ri == r[i] and tei == te[i]
             assert tri == tr[i]
             assert inf["rewards"] == {k: info["rewards"][k][i] for k in inf["rewards"]}
-            assert inf["failed_restrictions"] == info["failed_restrictions"][i]
+            np.testing.assert_array_equal(inf["violation_mask"], info["violation_mask"][i])
+            assert info["violation_mask"].shape == (n, len(inf["violation_mask"]))
+            assert info["violation_mask"].dtype == np.bool_
             done[i] = tei or tri
     native.close()
 

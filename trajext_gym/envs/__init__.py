@@ -9,6 +9,8 @@ from trajext_gym.envs.leader_follow import (
     LeaderFollowEnv,
     WaypointBatchCheck,
     WaypointCheck,
+    violation_mask,
+    violation_names,
 )
 from trajext_gym.envs.observation import ObservationCodec, target_to_action
 from trajext_gym.envs.reward import REWARD_TERMS
@@ -27,4 +29,6 @@ __all__ = [
     "WaypointBatchCheck",
     "WaypointCheck",
     "target_to_action",
+    "violation_mask",
+    "violation_names",
 ]

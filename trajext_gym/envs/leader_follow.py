@@ -37,6 +37,8 @@ __all__ = [
     "LeaderFollowEnv",
     "WaypointBatchCheck",
     "WaypointCheck",
+    "violation_mask",
+    "violation_names",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -46,6 +48,39 @@ VIOLATION_NAMES: tuple[str, ...] = (*LIMIT_NAMES, "collision", "coasting")
 and ``"coasting"`` (STOP state but the robot has not reached its stop point yet, only when m > 2:
 no restart is possible before it stands still; reported by the what-if checks only — ``step``
 flags it as ``info["coasting"]`` and does not count it as a rejection)."""
+
+_VIOLATION_INDEX = {name: j for j, name in enumerate(VIOLATION_NAMES)}
+
+
+def violation_mask(names: tuple[str, ...] | list[str]) -> NDArray[np.bool_]:
+    """The ``(len(VIOLATION_NAMES),)`` bool mask of the failed checks ``names`` (the form of
+    ``info["violation_mask"]``: a fixed shape, so vector envs and dataset recorders stack it).
+
+    Raises ``ValueError`` for a name that is not in :data:`VIOLATION_NAMES`.
+    """
+    mask = np.zeros(len(VIOLATION_NAMES), dtype=np.bool_)
+    for name in names:
+        j = _VIOLATION_INDEX.get(name)
+        if j is None:
+            raise ValueError(f"unknown violation {name!r}; known: {list(VIOLATION_NAMES)}")
+        mask[j] = True
+    return mask
+
+
+def violation_names(mask: ArrayLike) -> tuple[str, ...]:
+    """The names of the failed checks in a violation mask (``info["violation_mask"]``, a row
+    of :attr:`WaypointBatchCheck.violation_mask`), in :data:`VIOLATION_NAMES` order.
+
+    Raises ``ValueError`` unless ``mask`` is a bool array of shape ``(len(VIOLATION_NAMES),)``.
+    """
+    m = np.asarray(mask)
+    if m.dtype != np.bool_ or m.shape != (len(VIOLATION_NAMES),):
+        raise ValueError(
+            f"a violation mask is a bool array of shape ({len(VIOLATION_NAMES)},), "
+            f"got dtype {m.dtype} and shape {m.shape}"
+        )
+    return tuple(n for n, bad in zip(VIOLATION_NAMES, m.tolist(), strict=True) if bad)
+
 
 _HEADING_SPEED = 1e-3  # m/s: below this the velocity direction is not trusted as the heading
 
@@ -117,9 +152,7 @@ class WaypointBatchCheck:
 
     def violations(self, i: int) -> tuple[str, ...]:
         """Names of the checks candidate ``i`` fails."""
-        return tuple(
-            n for n, bad in zip(VIOLATION_NAMES, self.violation_mask[i], strict=True) if bad
-        )
+        return violation_names(self.violation_mask[i])
 
 
 class LastStep(NamedTuple):
@@ -138,7 +171,7 @@ class LastStep(NamedTuple):
         accepted: the waypoint was accepted (a new segment was committed).
         rejected: the waypoint was rejected (``info["restriction_failed"]``).
         failed_checks: names from :data:`VIOLATION_NAMES` of the failed checks; empty unless
-            rejected (``info["failed_restrictions"]``).
+            rejected (``info["violation_mask"]`` is their mask, :func:`violation_mask`).
         rejected_segment: the rejected candidate segment (None unless rejected).
         voluntary_stop: the action was a NONE (``stop_action=True`` only).
         coasting: STOP but still driving to the stop point: no candidate existed (m > 2 only).
@@ -366,7 +399,8 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     step.
 
     ``info`` keys every step: ``restriction_failed`` (bool, the waypoint was rejected for any
-    reason), ``failed_restrictions`` (tuple of names from :data:`VIOLATION_NAMES`), ``accepted``,
+    reason), ``violation_mask`` (bool array over :data:`VIOLATION_NAMES`, True for each failed
+    check; :func:`violation_names` gives the names), ``accepted``,
     ``voluntary_stop``, ``coasting`` (m > 2 only: STOP but still driving to the stop point, no
     candidate exists; the action is ignored without penalty), ``stopped`` (standing at the end
     of the step), ``state`` ("EXECUTE" or "STOP"), ``collision`` (bool), ``collision_with`` ("" or "leader"/"box"/"wall"/"circle"/
@@ -436,6 +470,7 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._ext: TrajectoryExtender | None = None
         self._renderer: Renderer | None = None
         self._no_wps = np.zeros((0, 2))
+        self._no_violations = np.zeros(len(VIOLATION_NAMES), dtype=np.bool_)
         self._action_shape = (cfg.action_dim,)
         # (geometry, pristine copy of the world's pymunk scene) shared by the snapshots of one
         # scene (see get_state); not episode state
@@ -882,7 +917,11 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             "t": ext.t,
             "accepted": last.accepted,
             "restriction_failed": last.rejected,
-            "failed_restrictions": last.failed_checks,
+            "violation_mask": (
+                violation_mask(last.failed_checks)
+                if last.failed_checks
+                else self._no_violations.copy()
+            ),
             "voluntary_stop": last.voluntary_stop,
             "coasting": last.coasting,
             "stopped": ext.at_rest,
