@@ -1,13 +1,18 @@
 """Compiled kernels of the hand-written designators (``agents.heuristic``).
 
-:func:`avoid_scan` is the obstacle-avoidance loop of ``PursuitDesignator.avoid`` in one call: it
-turns the lidar ranges into points, measures the anchor's own clearance and scans the candidate
-directions (at step scales 1.0, 0.6, 0.3) for the first whose segment from the anchor keeps the
-needed distance to every point. It performs the same IEEE operations in the same order as the
-numpy formulation it replaced (``_segment_clearance`` + ``np.linalg.norm``), so it returns the
-same waypoint bit for bit (tested against that numpy reference in
-``tests/agents/test_designators.py``). The trigonometry (``cos``/``sin`` of the directions) stays
-in numpy in the caller: numpy's SIMD ``cos``/``sin`` may differ from libm in the last bit.
+:func:`pursuit_rows` is ``PursuitDesignator.designate`` for N decoded observations in one call:
+per row the pursuit target (:func:`pursuit_target`), its step clipped to the reachable region
+(:func:`shape_step`) and the obstacle avoidance (:func:`avoid`, whose scan is
+:func:`avoid_scan`: lidar ranges to points, the anchor's own clearance, then the candidate
+directions at step scales 1.0, 0.6, 0.3 for the first whose segment from the anchor keeps the
+needed distance to every point). The single-observation methods call the same kernels with one
+row, so a batch's row i is the single decision bit for bit.
+
+The kernels perform the same IEEE operations in the same order as the numpy formulation they
+replaced (``np.linalg.norm`` of a 2-vector as ``sqrt(x² + y²)``, a 2-vector dot product as
+``x₁x₂ + y₁y₂``, ``np.angle(np.exp(1j·x))`` as ``atan2(sin x, cos x)``, Python's ``min``/``max``
+with their tie rules), so they return the same waypoints bit for bit (tested against that numpy
+reference and against actions recorded before the change in ``tests/agents/``).
 
 Compiled with the project's settings (``trajext_gym._jit.njit``: no fastmath, so no FMA
 contraction and no reassociation).
@@ -22,7 +27,7 @@ from numpy.typing import NDArray
 
 from trajext_gym._jit import njit
 
-__all__ = ["avoid_scan"]
+__all__ = ["avoid", "avoid_scan", "pursuit_rows", "pursuit_target", "shape_step"]
 
 _SCALES = (1.0, 0.6, 0.3)
 
@@ -108,3 +113,209 @@ def avoid_scan(
             if clear:
                 return 1, ex, ey
     return 2, ax, ay
+
+
+@njit
+def pursuit_target(
+    ax: float,
+    ay: float,
+    lpx: float,
+    lpy: float,
+    lvx: float,
+    lvy: float,
+    age: float,
+    horizon: float,
+    horizon_max: float,
+    dist: float,
+    offset_angle: float,
+) -> tuple[float, float]:
+    """The pursuit target ``W*`` (robot frame [m]): ``dist`` from the leader predicted
+    ``min(horizon + age, horizon_max)`` s ahead, behind it and ``offset_angle`` off its track
+    (beside it when the robot is ahead); the anchor when a standing leader is on the anchor."""
+    h = horizon + age
+    if horizon_max < h:  # Python's min(horizon + age, horizon_max)
+        h = horizon_max
+    lx = lpx + lvx * h
+    ly = lpy + lvy * h
+    speed = math.sqrt(lvx * lvx + lvy * lvy)
+    if speed > 0.05:
+        tx = lvx / speed
+        ty = lvy / speed
+    else:  # a standing leader: the line of sight from the anchor as its track
+        ox = lx - ax
+        oy = ly - ay
+        n = math.sqrt(ox * ox + oy * oy)
+        if n < 1e-9:
+            return ax, ay
+        tx = ox / n
+        ty = oy / n
+    rx = ax - lx
+    ry = ay - ly
+    bearing = math.atan2(tx * ry - ty * rx, tx * rx + ty * ry)
+    side = 1.0 if bearing >= 0.0 else -1.0
+    if abs(bearing) >= math.pi / 2:
+        want = side * (math.pi - offset_angle)  # behind: off the track
+    else:
+        want = side * math.pi / 2  # ahead: step aside, never cross its path
+    c = math.cos(want)
+    s = math.sin(want)
+    return lx + dist * (c * tx - s * ty), ly + dist * (s * tx + c * ty)
+
+
+@njit
+def shape_step(
+    ax: float,
+    ay: float,
+    vx: float,
+    vy: float,
+    wx: float,
+    wy: float,
+    max_step: float,
+    rest_speed: float,
+    back_max: float,
+    max_turn: float,
+    turn_len_per_speed: float,
+    slow_max: float,
+) -> tuple[float, float]:
+    """The target ``(wx, wy)`` with its step from the anchor clipped to the reachable region:
+    a disc of ``max_step`` at rest; moving, a forward wedge of half-angle ``max_turn`` (a
+    turning step at least ``turn_len_per_speed · speed · turn/max_turn`` long, at most
+    ``max_step``; a target behind but off the line: ``slow_max`` straight on) plus a backward
+    cone of 0.25 rad (at most ``back_max`` straight back)."""
+    sx = wx - ax
+    sy = wy - ay
+    length = math.sqrt(sx * sx + sy * sy)
+    if length < 1e-9:
+        return ax, ay
+    speed = math.sqrt(vx * vx + vy * vy)
+    if math.sqrt(ax * ax + ay * ay) > 1e-6:
+        mx, my = ax, ay  # the direction of motion: towards the anchor, else the velocity
+    else:
+        mx, my = vx, vy
+    if speed < rest_speed or math.sqrt(mx * mx + my * my) < 1e-9:
+        f = max_step / length
+        if not (f < 1.0):  # Python's min(1.0, f)
+            f = 1.0
+        return ax + sx * f, ay + sy * f
+    heading = math.atan2(my, mx)
+    x = math.atan2(sy, sx) - heading
+    turn = math.atan2(math.sin(x), math.cos(x))  # wrapped to [-pi, pi]
+    if abs(turn) > math.pi - 0.25:
+        a = heading + math.pi  # reverse straight back along the line of motion
+        if back_max < length:
+            length = back_max
+    else:
+        a = heading + min(max(turn, -max_turn), max_turn)
+        if max_step < length:
+            length = max_step
+        bent = abs(turn)
+        if max_turn < bent:
+            bent = max_turn
+        need = turn_len_per_speed * speed * (bent / max_turn)
+        if max_step < need:
+            need = max_step
+        if need > length:  # Python's max(length, need)
+            length = need
+        if abs(turn) > math.pi / 2:  # behind but off the line: slow down, turn later
+            if slow_max < length:
+                length = slow_max
+            a = heading
+    return ax + length * math.cos(a), ay + length * math.sin(a)
+
+
+@njit
+def avoid(
+    ranges: NDArray[np.float64],
+    ray_dirs: NDArray[np.float64],
+    hit_range: float,
+    ax: float,
+    ay: float,
+    wx: float,
+    wy: float,
+    offsets: NDArray[np.float64],
+    clearance: float,
+) -> tuple[float, float]:
+    """The waypoint ``(wx, wy)`` rotated about the anchor by the first of ``offsets`` [rad]
+    (then shortened) whose swept segment is clear (:func:`avoid_scan`): itself when the step
+    is shorter than 1e-9 m or no ray returns, the anchor when no candidate is clear."""
+    sx = wx - ax
+    sy = wy - ay
+    length = math.sqrt(sx * sx + sy * sy)
+    if length < 1e-9:
+        return wx, wy
+    base = math.atan2(sy, sx)
+    k = offsets.shape[0]
+    cos_ang = np.empty(k)
+    sin_ang = np.empty(k)
+    for j in range(k):
+        ang = base + offsets[j]
+        cos_ang[j] = math.cos(ang)
+        sin_ang[j] = math.sin(ang)
+    status, x, y = avoid_scan(
+        ranges, ray_dirs, hit_range, ax, ay, length, cos_ang, sin_ang, clearance
+    )
+    if status == 0:
+        return wx, wy
+    return x, y
+
+
+@njit
+def pursuit_rows(
+    stages: int,
+    anchors: NDArray[np.float64],
+    velocities: NDArray[np.float64],
+    leader_positions: NDArray[np.float64],
+    leader_velocities: NDArray[np.float64],
+    leader_ages: NDArray[np.float64],
+    ranges: NDArray[np.float64],
+    targets: NDArray[np.float64],
+    target_params: NDArray[np.float64],
+    step_params: NDArray[np.float64],
+    ray_dirs: NDArray[np.float64],
+    hit_range: float,
+    offsets: NDArray[np.float64],
+    clearance: float,
+) -> NDArray[np.float64]:
+    """Pursuit's stages for ``N`` observations, one row each, into ``(N, 2)`` waypoints.
+
+    ``stages``: 0 = the pursuit target only; 1 = shape the given ``targets``; 2 = avoid from
+    the given ``targets``; 3 = all three from the observation (``designate``). Rows of the
+    decoded observation: ``anchors``, ``velocities``, ``leader_positions``,
+    ``leader_velocities`` ``(N, 2)``, ``leader_ages`` ``(N,)``, lidar ``ranges`` ``(N, R)``;
+    ``target_params`` = (horizon, horizon_max, dist, offset_angle), ``step_params`` =
+    (max_step, rest_speed, back_max, max_turn, turn_len_per_speed, slow_max).
+    """
+    n = anchors.shape[0]
+    out = np.empty((n, 2))
+    tp = target_params
+    sp = step_params
+    for i in range(n):
+        ax = anchors[i, 0]
+        ay = anchors[i, 1]
+        if stages == 0 or stages == 3:
+            wx, wy = pursuit_target(
+                ax,
+                ay,
+                leader_positions[i, 0],
+                leader_positions[i, 1],
+                leader_velocities[i, 0],
+                leader_velocities[i, 1],
+                leader_ages[i],
+                tp[0],
+                tp[1],
+                tp[2],
+                tp[3],
+            )
+        else:
+            wx = targets[i, 0]
+            wy = targets[i, 1]
+        if stages == 1 or stages == 3:
+            wx, wy = shape_step(
+                ax, ay, velocities[i, 0], velocities[i, 1], wx, wy,
+                sp[0], sp[1], sp[2], sp[3], sp[4], sp[5],
+            )  # fmt: skip
+        if stages == 2 or stages == 3:
+            wx, wy = avoid(ranges[i], ray_dirs, hit_range, ax, ay, wx, wy, offsets, clearance)
+        out[i, 0] = wx
+        out[i, 1] = wy
+    return out

@@ -110,6 +110,26 @@ def validate_action(action: NDArray[np.floating], space: gym.spaces.Box) -> NDAr
     return a
 
 
+def validate_actions(actions: NDArray[np.floating], space: gym.spaces.Box) -> NDArray[np.float32]:
+    """:func:`validate_action` for a batch ``(N, *space.shape)``: float32, or ``ValueError``
+    naming the first bad row."""
+    a = np.asarray(actions, dtype=np.float32)
+    if a.ndim != len(space.shape) + 1 or a.shape[1:] != space.shape:
+        raise ValueError(f"actions shape {a.shape} != (N, *{space.shape})")
+    axes = tuple(range(1, a.ndim))
+    bad = ~np.all(np.isfinite(a), axis=axes)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"non-finite action {a[i]} in row {i}")
+    bad = np.any((a < space.low) | (a > space.high), axis=axes)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"action {a[i]} in row {i} outside the action space [{space.low}, {space.high}]"
+        )
+    return a
+
+
 DesignatorFactory = Callable[..., Designator]
 """``factory(env, *, seed=None, **kwargs) -> Designator``."""
 

@@ -31,8 +31,8 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from agents._kernels import avoid_scan
-from agents.base import BaseDesignator, register, validate_action
+from agents._kernels import pursuit_rows
+from agents.base import BaseDesignator, register, validate_action, validate_actions
 
 __all__ = [
     "FeasibleSearchDesignator",
@@ -153,6 +153,17 @@ def _segment_clearance(a: FloatArray, b: FloatArray, points: FloatArray) -> Floa
     return np.min(np.linalg.norm(points[None, :, :] - closest, axis=-1), axis=1)
 
 
+_PURSUIT_INPUTS = (
+    "anchor",
+    "velocity",
+    "leader_position",
+    "leader_velocity",
+    "leader_age",
+    "lidar",
+)
+_NO_TARGETS = np.zeros((0, 2))
+
+
 class PursuitDesignator(BaseDesignator):
     """Geometric leader pursuit from the observation alone (see the module docstring).
 
@@ -182,54 +193,43 @@ class PursuitDesignator(BaseDesignator):
         offsets = np.concatenate(([0.0], np.repeat(np.arange(1, k + 1), 2) * np.tile([1, -1], k)))
         self._offsets = offsets * (np.pi / 2) / k
         self._stop = False if c.stop_action else None
+        p = self.params
+        horizon = c.m * c.dt
+        self._target_params = np.array(
+            (horizon, p.horizon_cap * horizon, c.follow_distance + p.standoff, p.offset_angle)
+        )
+        self._step_params = np.array(
+            (
+                self.max_step,
+                p.rest_speed,
+                p.back_step_frac * c.v_max * c.dt,
+                p.max_turn,
+                p.turn_len_per_speed,
+                0.1 * c.v_max * c.dt,
+            )
+        )
 
     # ---- geometry, all in the robot frame [m] ----
+    # The stages take one decoded observation (entries ``(k,)``) or a batch (entries
+    # ``(N, k)``: ``decode`` of an ``(N, obs_dim)`` array) and return ``(2,)`` or ``(N, 2)``;
+    # each is one call of the compiled :func:`agents._kernels.pursuit_rows`, row by row, so row
+    # i of a batch is the single observation i's result bit for bit.
     def decode(self, obs: NDArray[np.floating]) -> dict[str, FloatArray]:
-        """The observation in SI units (``ObservationCodec.decode``)."""
+        """The observation(s) in SI units (``ObservationCodec.decode``)."""
         return self.codec.decode(obs)
 
     def obstacle_points(self, d: dict[str, FloatArray]) -> FloatArray:
-        """Lidar returns shorter than the max range as robot-frame points ``(P, 2)``."""
+        """Lidar returns shorter than the max range as robot-frame points ``(P, 2)`` (one
+        observation)."""
         r = d["lidar"]
         hit = r < self._hit_range
         return r[hit, None] * self._ray_dirs[hit]
 
-    def predicted_leader(self, d: dict[str, FloatArray]) -> FloatArray:
-        """Leader position predicted at the designated waypoint's time ``t + m·dt``."""
-        c = self.config
-        horizon = c.m * c.dt
-        age = float(d["leader_age"][0])
-        h = min(horizon + age, self.params.horizon_cap * horizon)
-        return d["leader_position"] + d["leader_velocity"] * h
-
     def pursuit_target(self, d: dict[str, FloatArray]) -> FloatArray:
-        """``W*``: the desired distance from the predicted leader, behind it and off its track."""
-        anchor = d["anchor"]
-        lead = self.predicted_leader(d)
-        dist = self.config.follow_distance + self.params.standoff
-        vel = d["leader_velocity"]
-        speed = float(np.linalg.norm(vel))
-        if speed > 0.05:
-            track = vel / speed
-        else:
-            los = lead - anchor
-            n = float(np.linalg.norm(los))
-            if n < 1e-9:
-                return anchor.copy()
-            track = los / n
-        # bearing of the anchor seen from the predicted leader, relative to its track
-        rel = anchor - lead
-        bearing = float(np.arctan2(track[0] * rel[1] - track[1] * rel[0], track @ rel))
-        side = 1.0 if bearing >= 0.0 else -1.0
-        if abs(bearing) >= np.pi / 2:
-            # behind the leader: sit off its track, so a reversal passes beside the robot
-            want = side * (np.pi - self.params.offset_angle)
-        else:
-            # ahead of it (it turned back towards the robot): step aside, never cross its path
-            want = side * np.pi / 2
-        c, s = np.cos(want), np.sin(want)
-        u = np.array((c * track[0] - s * track[1], s * track[0] + c * track[1]))
-        return lead + dist * u
+        """``W*``: the follow distance (plus ``standoff``) from the leader predicted at the
+        waypoint's time ``t + m·dt`` (its last seen velocity, aged, the horizon capped), behind
+        it and ``offset_angle`` off its track, or beside it when the robot is ahead of it."""
+        return self._stages(0, d, None)
 
     def shape_step(self, d: dict[str, FloatArray], target: FloatArray) -> FloatArray:
         """Clip ``target - anchor`` to the reachable region measured for the restrictions.
@@ -238,34 +238,7 @@ class PursuitDesignator(BaseDesignator):
         ``max_turn`` (a turning step also has a minimum length, growing with speed) plus a
         narrow backward cone (reversing along the line of motion, shorter).
         """
-        p = self.params
-        anchor = d["anchor"]
-        step = target - anchor
-        length = float(np.linalg.norm(step))
-        if length < 1e-9:
-            return anchor.copy()
-        c = self.config
-        speed = float(np.linalg.norm(d["velocity"]))
-        motion = anchor if float(np.linalg.norm(anchor)) > 1e-6 else d["velocity"]
-        if speed < p.rest_speed or float(np.linalg.norm(motion)) < 1e-9:
-            return anchor + step * min(1.0, self.max_step / length)
-        heading = float(np.arctan2(motion[1], motion[0]))
-        turn = float(np.angle(np.exp(1j * (np.arctan2(step[1], step[0]) - heading))))
-        back_cone = 0.25
-        if abs(turn) > np.pi - back_cone:
-            # reverse straight back along the line of motion
-            a = heading + np.pi
-            length = min(length, p.back_step_frac * c.v_max * c.dt)
-        else:
-            a = heading + float(np.clip(turn, -p.max_turn, p.max_turn))
-            length = min(length, self.max_step)
-            bend = min(abs(turn), p.max_turn) / p.max_turn
-            length = max(length, min(p.turn_len_per_speed * speed * bend, self.max_step))
-            if abs(turn) > np.pi / 2:
-                # target behind but off the line: slow down to turn from (nearly) rest later
-                length = min(length, 0.1 * c.v_max * c.dt)
-                a = heading
-        return anchor + length * np.array((np.cos(a), np.sin(a)))
+        return self._stages(1, d, target)
 
     def avoid(self, d: dict[str, FloatArray], target: FloatArray) -> FloatArray:
         """Rotate (then shorten) the step about the anchor until its swept disc is clear.
@@ -273,40 +246,59 @@ class PursuitDesignator(BaseDesignator):
         Directions are tried alternately left and right of the step (``n_dirs`` each side, up
         to ±90°), at step scales 1.0, 0.6 and 0.3; the first whose segment from the anchor keeps
         ``min(clearance, anchor's own clearance - 1 mm)`` from every lidar return is taken, else
-        the anchor. The scan runs in one compiled call (:func:`agents._kernels.avoid_scan`),
-        identical bit for bit to the numpy formulation (:func:`_segment_clearance`) it replaced.
+        the anchor (never demanding more clearance than the anchor already has: near a wall
+        every step would otherwise be "blocked"; the environment's sweep still guards real
+        contact). Identical bit for bit to the numpy formulation (:func:`_segment_clearance`)
+        the compiled scan replaced.
         """
-        anchor = d["anchor"]
-        step = target - anchor
-        length = float(np.linalg.norm(step))
-        if length < 1e-9:
-            return target
-        # never demand more clearance than the anchor already has (near a wall every step
-        # would otherwise be "blocked"; the environment's sweep still guards real contact)
-        ang = np.arctan2(step[1], step[0]) + self._offsets
-        status, x, y = avoid_scan(
-            d["lidar"],
-            self._ray_dirs,
-            self._hit_range,
-            float(anchor[0]),
-            float(anchor[1]),
-            length,
-            np.cos(ang),
-            np.sin(ang),
-            self.clearance,
-        )
-        if status == 0:  # no lidar return
-            return target
-        return np.array((x, y))
+        return self._stages(2, d, target)
 
     def designate(self, d: dict[str, FloatArray]) -> FloatArray:
-        """The robot-frame waypoint pursuit designates for decoded observation ``d``."""
-        return self.avoid(d, self.shape_step(d, self.pursuit_target(d)))
+        """The robot-frame waypoint(s) pursuit designates for decoded observation(s) ``d``:
+        ``avoid(d, shape_step(d, pursuit_target(d)))`` in one compiled call."""
+        return self._stages(3, d, None)
+
+    def _stages(self, stages: int, d: dict[str, FloatArray], target: Any) -> FloatArray:
+        single = d["anchor"].ndim == 1
+        rows = {k: d[k][None] if single else d[k] for k in _PURSUIT_INPUTS}
+        if target is None:
+            targets = _NO_TARGETS
+        else:
+            targets = np.asarray(target, dtype=np.float64)
+            targets = targets[None] if single else targets
+        out = pursuit_rows(
+            stages,
+            rows["anchor"],
+            rows["velocity"],
+            rows["leader_position"],
+            rows["leader_velocity"],
+            rows["leader_age"][:, 0],
+            rows["lidar"],
+            targets,
+            self._target_params,
+            self._step_params,
+            self._ray_dirs,
+            self._hit_range,
+            self._offsets,
+            self.clearance,
+        )
+        return out[0] if single else out
 
     def act(self, obs: NDArray[np.floating], env: gym.Env | None = None) -> NDArray[np.float32]:
         d = self.decode(obs)
         action = self.codec.target_to_action(obs, self.designate(d), stop=self._stop)
         return validate_action(action, self.action_space)
+
+    def act_batch(self, obs: NDArray[np.floating]) -> NDArray[np.float32]:
+        """The actions ``(N, action_dim)`` for observations ``(N, obs_dim)``: row i is
+        ``act(obs[i])`` bit for bit, in one pass of array operations (the residual's base in a
+        vector env)."""
+        o = np.asarray(obs)
+        if o.ndim != 2:
+            raise ValueError(f"act_batch needs observations of shape (N, obs_dim), got {o.shape}")
+        d = self.decode(o)
+        action = self.codec.target_to_action(o, self.designate(d), stop=self._stop)
+        return validate_actions(action, self.action_space)
 
 
 @register("pursuit")
@@ -431,6 +423,7 @@ class FeasibleSearchDesignator(PursuitDesignator):
     """
 
     name = "feasible_search"
+    act_batch = None  # type: ignore[assignment]  # (it queries each env: no batch)
     uses_env = True
 
     def __init__(

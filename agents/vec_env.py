@@ -169,7 +169,8 @@ class ResidualVecWrapper(VecEnvWrapper):
     ``executed_i = clip(base_i(obs_i) + scale · a_i, low, high)`` (float32), ``obs_i`` being
     env ``i``'s latest raw observation (its reset observation after an end); ``base_i`` is an
     observation-only designator per env, reset (with the env's seed, at ``reset()``) whenever
-    its env is.
+    its env is. A memoryless base with an ``act_batch`` (pursuit) designates for all envs in
+    one call, row ``i`` being ``base_i(obs_i)`` bit for bit.
 
     Args:
         venv: a VecEnv of TrajExt envs (unnormalised observations: wrap VecNormalize outside).
@@ -213,7 +214,11 @@ class ResidualVecWrapper(VecEnvWrapper):
             raise gym.error.ResetNeeded("call reset() before step()")
         from agents.learned import combine_residual
 
-        base = np.stack([b(o) for b, o in zip(self.bases, self._obs, strict=True)])
+        batched = getattr(self.bases[0], "act_batch", None)
+        if batched is not None:  # a memoryless designator: one call for all envs
+            base = batched(self._obs)
+        else:
+            base = np.stack([b(o) for b, o in zip(self.bases, self._obs, strict=True)])
         self.venv.step_async(combine_residual(base, actions, self.scale, self._box))
 
     def step_wait(self) -> VecEnvStepReturn:

@@ -504,3 +504,76 @@ def test_pursuit_avoid_equals_the_reference_on_random_and_recorded_scenes() -> N
         obs, _, terminated, truncated, _ = env.step(pursuit(obs))
         if terminated or truncated:
             obs, _ = env.reset()
+
+
+# -- pursuit: compiled stages, batches, and the actions recorded before the kernels ----------------
+
+_PURSUIT_REFERENCE = Path(__file__).parent / "data" / "pursuit_reference.npz"
+_REFERENCE_LEVELS = {
+    "open": "TrajExt/LeaderFollowOpen-v0",
+    "default": "TrajExt/LeaderFollow-v0",
+    "cluttered": "TrajExt/LeaderFollowCluttered-v0",
+}
+
+
+@pytest.mark.parametrize("level", sorted(_REFERENCE_LEVELS))
+def test_pursuit_reproduces_the_actions_recorded_with_the_numpy_implementation(level: str) -> None:
+    """200 observations per level (pursuit rollouts mixed with random actions) and the actions
+    the numpy implementation gave for them before its stages were compiled (``pursuit_rows``):
+    the same bits, one by one and as one batch."""
+    ref = np.load(_PURSUIT_REFERENCE)
+    obs, want = ref[f"{level}_obs"], ref[f"{level}_actions"]
+    env = gym.make(_REFERENCE_LEVELS[level])
+    pursuit = agents.make_designator("pursuit", env)
+    single = np.stack([pursuit(o) for o in obs])
+    assert single.tobytes() == want.tobytes()
+    assert pursuit.act_batch(obs).tobytes() == want.tobytes()
+
+
+@pytest.mark.parametrize("stop_action", [False, True])
+def test_pursuit_act_batch_rows_equal_single_decisions_and_stages(stop_action: bool) -> None:
+    """Every row of a batch is the single observation's action; each stage (target, shaped,
+    avoided) batched equals its single call; bad batches are one-line errors."""
+    env = gym.make("TrajExt/LeaderFollowCluttered-v0", stop_action=stop_action)
+    pursuit = agents.make_designator("pursuit", env)
+    rng = np.random.default_rng(3)
+    obs_rows = []
+    obs, _ = env.reset(seed=5)
+    for _ in range(120):
+        obs_rows.append(obs)
+        a = pursuit(obs) if rng.random() < 0.6 else env.action_space.sample()
+        obs, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            obs, _ = env.reset()
+    batch = np.stack(obs_rows)
+    actions = pursuit.act_batch(batch)
+    assert actions.dtype == np.float32 and actions.shape == (len(batch), env.action_space.shape[0])
+    for o, a in zip(batch, actions, strict=True):
+        assert pursuit(o).tobytes() == a.tobytes()
+    d = pursuit.decode(batch)
+    target = pursuit.pursuit_target(d)
+    shaped = pursuit.shape_step(d, target)
+    avoided = pursuit.avoid(d, shaped)
+    assert avoided.tobytes() == pursuit.designate(d).tobytes()
+    for i in range(0, len(batch), 7):
+        di = pursuit.decode(batch[i])
+        assert pursuit.pursuit_target(di).tobytes() == target[i].tobytes()
+        assert pursuit.shape_step(di, target[i]).tobytes() == shaped[i].tobytes()
+        assert pursuit.avoid(di, shaped[i]).tobytes() == avoided[i].tobytes()
+    with pytest.raises(ValueError, match="shape \\(N, obs_dim\\)"):
+        pursuit.act_batch(batch[0])
+    env.close()
+
+
+def test_validate_actions_names_the_bad_row() -> None:
+    from agents.base import validate_actions
+
+    space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    ok = np.zeros((3, 2))
+    assert validate_actions(ok, space).dtype == np.float32
+    with pytest.raises(ValueError, match="row 1"):
+        validate_actions(np.array([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.0]]), space)
+    with pytest.raises(ValueError, match="row 2 outside"):
+        validate_actions(np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 1.5]]), space)
+    with pytest.raises(ValueError, match="shape"):
+        validate_actions(np.zeros((3, 3)), space)

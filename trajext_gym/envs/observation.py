@@ -134,12 +134,14 @@ def target_to_action(
     """The action that designates ``target`` (robot frame, metres), given the ``anchor``.
 
     Pure function of robot-frame quantities: ``a = clip((target - anchor) / action_scale, -1, 1)``.
-    With ``stop`` not None a third component is appended (+1 = NONE/stop, -1 = go).
+    With ``stop`` not None a third component is appended (+1 = NONE/stop, -1 = go). ``target``
+    and ``anchor`` may be ``(2,)`` or batches ``(N, 2)`` (then the actions are ``(N, dim)``).
     """
     t = np.asarray(target, dtype=np.float64)
     a = np.clip((t - np.asarray(anchor, dtype=np.float64)) / float(action_scale), -1.0, 1.0)
     if stop is not None:
-        a = np.concatenate((a, [1.0 if stop else -1.0]))
+        flag = np.full((*a.shape[:-1], 1), 1.0 if stop else -1.0)
+        a = np.concatenate((a, flag), axis=-1)
     return a.astype(np.float32)
 
 
