@@ -529,8 +529,19 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         terms (:meth:`_reward_terms`); the outcome is recorded in :attr:`last_step`, from which
         the observation and ``info`` are read.
         """
+        self._require()
+        obs, reward, terminated, truncated, info = self._step_clipped(self._clip_values(action))
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, truncated, info
+
+    def _step_clipped(
+        self, a: list[float]
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """:meth:`step` for an action already checked and clipped to [-1, 1], as a list of
+        ``action_dim`` Python floats (no validation, no human rendering): for vector envs, which
+        check and clip all their actions at once. Anything else is undefined behaviour."""
         ext = self._require()
-        a = self._clip_values(action)
         t0, previous = ext.t, ext.current_segment
         waypoint, result, stop = self._designate(ext, a)
         coasting = result.reason == "coasting"  # no candidate existed: nothing was rejected
@@ -559,10 +570,13 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             lidar=lidar,
             rewards=rewards,
         )
-        obs, info = self._observe(), self._info()
-        if self.render_mode == "human":
-            self.render()
-        return obs, sum(rewards.values()), self._last_step.terminated, False, info
+        return (
+            self._observe(),
+            sum(rewards.values()),
+            self._last_step.terminated,
+            False,
+            self._info(),
+        )
 
     def render(self) -> NDArray[np.uint8] | None:
         """``rgb_array``: an ``(H, W, 3)`` uint8 frame of fixed shape; ``human``: a pygame window."""

@@ -210,13 +210,15 @@ class LeaderFollowVectorEnv(VectorEnv):
 
     def _transitions(self, acts: NDArray[Any]) -> Iterator[Transition]:
         mode, limit = self.autoreset_mode, self.max_episode_steps
+        # checked as a whole; clipped as the single env clips (exact either way)
+        rows: list[list[float]] = np.clip(acts.astype(np.float64), -1.0, 1.0).tolist()
         for i, env in enumerate(self.envs):
             if mode is AutoresetMode.NEXT_STEP and self._autoreset[i]:
                 o, info = self._reset_env(i, None)
                 self._autoreset[i] = False
                 yield o, 0.0, False, False, info, None
                 continue
-            o, r, te, tr, info = env.step(acts[i])
+            o, r, te, tr, info = env._step_clipped(rows[i])  # (checked and clipped above)
             self._elapsed[i] += 1
             tr = bool(tr) or (limit is not None and self._elapsed[i] >= limit)
             te = bool(te)
