@@ -105,6 +105,9 @@ class RLlibBench:
 
         def sample(runner: Any) -> int:
             episodes = runner.sample(num_timesteps=per_runner, random_actions=False)
+            # drain the runner's metrics: else the next train() reports these steps as its own
+            # (its env_runners/num_env_steps_sampled would count them)
+            runner.get_metrics()
             return int(sum(len(e) for e in episodes))
 
         t = time.perf_counter()
