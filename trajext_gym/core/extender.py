@@ -217,6 +217,8 @@ class TrajectoryExtender:
         self._solver = solver
         self._restrictions = restrictions
         self._validator = validator
+        # (a runtime Protocol check costs ~7 us: done once here, not per batch)
+        self._batch_validator = isinstance(validator, BatchValidator)
         self._trajectory = PiecewiseTrajectory()
         self._k = 0
         self._current: PolySegment | None
@@ -378,8 +380,8 @@ class TrajectoryExtender:
         violations = check.all_violations()
         idx = np.flatnonzero(ok)
         if self._validator is not None and idx.shape[0]:
-            if isinstance(self._validator, BatchValidator):
-                failed = list(self._validator.validate_batch(coeffs[idx], self._t, duration))
+            if self._batch_validator:
+                failed = list(self._validator.validate_batch(coeffs[idx], self._t, duration))  # type: ignore[attr-defined]
                 if len(failed) != idx.shape[0]:
                     raise ValueError(
                         f"validate_batch returned {len(failed)} results for {idx.shape[0]} candidates"

@@ -1038,14 +1038,18 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     @staticmethod
     def _batch_mask(ev: BatchEvaluation, k: int) -> NDArray[np.bool_]:
-        """(k, len(VIOLATION_NAMES)) mask from the extender's batch evaluation."""
+        """(k, len(VIOLATION_NAMES)) mask from the extender's batch evaluation: the limit
+        columns straight from the check, the names of the other failures (the collision
+        sweep, coasting) only for the candidates that passed the limits."""
         mask = np.zeros((k, len(VIOLATION_NAMES)), dtype=bool)
         if ev.check is not None:
             mask[:, : len(LIMIT_NAMES)] = ev.check.violation_mask
-        col = {name: j for j, name in enumerate(VIOLATION_NAMES)}
-        for i in np.flatnonzero(~ev.ok).tolist():
+            others = np.flatnonzero(ev.check.ok & ~ev.ok).tolist()
+        else:
+            others = np.flatnonzero(~ev.ok).tolist()
+        for i in others:
             for name in ev.violations[i]:
-                mask[i, col[name]] = True
+                mask[i, _VIOLATION_INDEX[name]] = True
         return mask
 
     def _sweep_driven(self, t0: float, t1: float) -> SweepHit | None:
