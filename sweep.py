@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.cli import check_env_id, parse_args, run_main
+from agents.rllib import RayClusterArgs
 
 ROOT = Path(__file__).resolve().parent
 EXPERIMENT = "sweep"
@@ -54,7 +55,7 @@ COLUMNS = (
 
 
 @dataclass
-class SweepArgs:
+class SweepArgs(RayClusterArgs):
     """Command-line arguments of ``sweep.py`` (one typed object; help per field)."""
 
     env: list[str] = field(
@@ -81,20 +82,11 @@ class SweepArgs:
     max_concurrent: int | None = field(
         default=None, metadata={"help": "at most this many trials at once (default: no limit)"}
     )
-    address: str | None = field(
-        default=None,
-        metadata={
-            "help": "existing Ray cluster HOST:PORT, ray://HOST:PORT or auto "
-            "(default: start a local Ray bound to 127.0.0.1)"
-        },
-    )
-    num_cpus: int | None = field(
-        default=None, metadata={"help": "CPUs of the local Ray (default: all; not with --address)"}
-    )
     resume: bool = field(default=False, metadata={"help": "continue an interrupted sweep in OUT"})
 
     def __post_init__(self) -> None:
-        for name in ("timesteps", "n_envs", "checkpoint_freq", "max_concurrent", "num_cpus"):
+        self.check_cluster()
+        for name in ("timesteps", "n_envs", "checkpoint_freq", "max_concurrent"):
             value = getattr(self, name)
             if value is not None and value <= 0:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {value}")
@@ -109,12 +101,6 @@ class SweepArgs:
                 raise ValueError(f"{flag} has duplicates: {values}")
         if len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"--seeds has duplicates: {self.seeds}")
-        if self.address is not None and self.num_cpus is not None:
-            raise ValueError("--num-cpus sizes a local Ray; an existing cluster has its own")
-        if self.address is not None:
-            from train_rllib import parse_address
-
-            parse_address(self.address)
 
 
 def env_slug(env_id: str) -> str:

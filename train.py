@@ -50,6 +50,7 @@ import yaml
 from agents.cli import (
     EVAL_CALLBACK_SEED_BASE,
     check_env_id,
+    check_out_folder,
     load_run_config,
     package_versions,
     parse_args,
@@ -772,15 +773,7 @@ def prepare(args: TrainArgs) -> tuple[TrainArgs, dict[str, Any]]:
             )
     check_env_kwargs(args.env, hp)
     resolve_vec_env(args.env, hp, args.vec_env)  # an impossible --vec-env native fails here
-    if out.is_dir() and any(out.iterdir()):
-        is_run = (out / "config.yml").is_file() or (out / "checkpoints").is_dir()
-        if not args.overwrite and is_run:
-            raise ValueError(f"{out} already holds a run: pass --resume or --overwrite")
-        if args.overwrite and not is_run:
-            raise ValueError(
-                f"--overwrite: {out} is not empty and holds no train.py run (no config.yml); "
-                "refusing to delete anything there"
-            )
+    check_out_folder(out, args.overwrite, "train.py")
     return args, hp
 
 

@@ -49,8 +49,15 @@ from typing import Any
 
 import yaml
 
-from agents.cli import check_env_id, load_run_config, package_versions, parse_args, run_main
-from agents.rllib import MODEL_KEYS, RLLIB_KEYS, require_ray
+from agents.cli import (
+    check_env_id,
+    check_out_folder,
+    load_run_config,
+    package_versions,
+    parse_args,
+    run_main,
+)
+from agents.rllib import MODEL_KEYS, RLLIB_KEYS, RayClusterArgs, parse_address, require_ray
 
 PRESETS_DIR = Path(__file__).resolve().parent / "agents" / "hyperparams" / "rllib"
 PROJECT_KEYS = frozenset(
@@ -80,7 +87,7 @@ RUN_DIRS = ("checkpoints", "tb")
 
 
 @dataclass
-class RLlibArgs:
+class RLlibArgs(RayClusterArgs):
     """Command-line arguments of ``train_rllib.py`` (one typed object; help per field)."""
 
     env: str = field(default="TrajExt/LeaderFollow-v0", metadata={"help": "registered env id"})
@@ -105,16 +112,6 @@ class RLlibArgs:
     checkpoint_freq: int | None = field(
         default=None, metadata={"help": "checkpoint every K iterations (default: preset)"}
     )
-    address: str | None = field(
-        default=None,
-        metadata={
-            "help": "existing Ray cluster HOST:PORT, ray://HOST:PORT or auto "
-            "(default: start a local Ray bound to 127.0.0.1)"
-        },
-    )
-    num_cpus: int | None = field(
-        default=None, metadata={"help": "CPUs of the local Ray (default: all; not with --address)"}
-    )
     name: str | None = field(
         default=None,
         metadata={"help": "designator name in benchmark tables (default: rllib_<preset>)"},
@@ -126,7 +123,8 @@ class RLlibArgs:
     threads: int = field(default=1, metadata={"help": "torch.set_num_threads of the learner"})
 
     def __post_init__(self) -> None:
-        for name in ("iterations", "timesteps", "envs_per_runner", "checkpoint_freq", "num_cpus"):
+        self.check_cluster()
+        for name in ("iterations", "timesteps", "envs_per_runner", "checkpoint_freq"):
             value = getattr(self, name)
             if value is not None and value <= 0:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {value}")
@@ -138,14 +136,8 @@ class RLlibArgs:
             raise ValueError(f"--threads must be > 0, got {self.threads}")
         if self.resume and self.overwrite:
             raise ValueError("--resume and --overwrite exclude each other")
-        if self.address is not None and self.num_cpus is not None:
-            raise ValueError(
-                "--num-cpus sizes a local Ray; an existing cluster (--address) has its own"
-            )
         if self.name is not None and not self.name.replace("_", "").replace("-", "").isalnum():
             raise ValueError(f"--name must be letters, digits, '_' or '-', got {self.name!r}")
-        if self.address is not None:
-            parse_address(self.address)
 
 
 # -- preset -------------------------------------------------------------------------------------
@@ -235,17 +227,6 @@ def resolve_preset(path: Path, env_id: str) -> dict[str, Any]:
 
 
 # -- Ray ----------------------------------------------------------------------------------------
-
-
-def parse_address(address: str) -> tuple[str, int] | None:
-    """``HOST:PORT`` / ``ray://HOST:PORT`` → (host, port); ``auto`` → None; else ValueError."""
-    if address == "auto":
-        return None
-    rest = address.removeprefix("ray://")
-    host, sep, port = rest.rpartition(":")
-    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise ValueError(f"--address must be HOST:PORT, ray://HOST:PORT or auto, got {address!r}")
-    return host, int(port)
 
 
 def check_reachable(address: str, timeout: float = 5.0) -> None:
@@ -360,15 +341,7 @@ def prepare(args: RLlibArgs) -> tuple[RLlibArgs, dict[str, Any]]:
         return run_args, hp
     hp = _with_cli_settings(resolve_preset(preset_path(args.hyperparams), args.env), args)
     check_env_kwargs(args.env, hp)
-    if out.is_dir() and any(out.iterdir()):
-        is_run = (out / "config.yml").is_file() or (out / "checkpoints").is_dir()
-        if not args.overwrite and is_run:
-            raise ValueError(f"{out} already holds a run: pass --resume or --overwrite")
-        if args.overwrite and not is_run:
-            raise ValueError(
-                f"--overwrite: {out} is not empty and holds no train_rllib.py run; "
-                "refusing to delete anything there"
-            )
+    check_out_folder(out, args.overwrite, "train_rllib.py")
     return args, hp
 
 

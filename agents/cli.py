@@ -157,6 +157,21 @@ def load_run_config(out: Path, script: str) -> dict[str, Any]:
     return dict(config)
 
 
+def check_out_folder(out: Path, overwrite: bool, script: str) -> None:
+    """Refuse to train into ``out`` when it holds a run (``config.yml`` or ``checkpoints/``)
+    and ``overwrite`` is off, or when ``overwrite`` is on but the non-empty ``out`` holds no run
+    of ``script`` (nothing there is deleted): one-line ``ValueError``s."""
+    if out.is_dir() and any(out.iterdir()):
+        is_run = (out / "config.yml").is_file() or (out / "checkpoints").is_dir()
+        if not overwrite and is_run:
+            raise ValueError(f"{out} already holds a run: pass --resume or --overwrite")
+        if overwrite and not is_run:
+            raise ValueError(
+                f"--overwrite: {out} is not empty and holds no {script} run (no config.yml); "
+                "refusing to delete anything there"
+            )
+
+
 def parse_env_kwargs(text: str | None) -> dict[str, Any]:
     """``--env-kwargs`` as a dict: ``{}`` for None (``ValueError`` unless a JSON object)."""
     if text is None:

@@ -29,7 +29,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -93,6 +93,45 @@ def require_ray() -> None:
 
     if importlib.util.find_spec("ray") is None or importlib.util.find_spec("ray.rllib") is None:
         raise ValueError(RAY_MISSING.format(python=sys.executable))
+
+
+def parse_address(address: str) -> tuple[str, int] | None:
+    """``HOST:PORT`` / ``ray://HOST:PORT`` → (host, port); ``auto`` → None; else ValueError."""
+    if address == "auto":
+        return None
+    rest = address.removeprefix("ray://")
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"--address must be HOST:PORT, ray://HOST:PORT or auto, got {address!r}")
+    return host, int(port)
+
+
+@dataclass
+class RayClusterArgs:
+    """The Ray options of ``train_rllib.py`` and ``sweep.py`` (their argument dataclasses
+    inherit them; :meth:`check_cluster` is called by their ``__post_init__``)."""
+
+    address: str | None = field(
+        default=None,
+        metadata={
+            "help": "existing Ray cluster HOST:PORT, ray://HOST:PORT or auto "
+            "(default: start a local Ray bound to 127.0.0.1)"
+        },
+    )
+    num_cpus: int | None = field(
+        default=None, metadata={"help": "CPUs of the local Ray (default: all; not with --address)"}
+    )
+
+    def check_cluster(self) -> None:
+        """One-line ``ValueError`` for a bad ``--address`` or ``--num-cpus`` or both given."""
+        if self.num_cpus is not None and self.num_cpus <= 0:
+            raise ValueError(f"--num-cpus must be > 0, got {self.num_cpus}")
+        if self.address is not None and self.num_cpus is not None:
+            raise ValueError(
+                "--num-cpus sizes a local Ray; an existing cluster (--address) has its own"
+            )
+        if self.address is not None:
+            parse_address(self.address)
 
 
 def make_env(config: Any) -> Any:
