@@ -258,7 +258,9 @@ class PursuitDesignator(BaseDesignator):
         ``avoid(d, shape_step(d, pursuit_target(d)))`` in one compiled call."""
         return self._stages(3, d, None)
 
-    def _stages(self, stages: int, d: dict[str, FloatArray], target: Any) -> FloatArray:
+    def _stages(
+        self, stages: int, d: dict[str, FloatArray], target: FloatArray | None
+    ) -> FloatArray:
         single = d["anchor"].ndim == 1
         rows = {k: d[k][None] if single else d[k] for k in _PURSUIT_INPUTS}
         if target is None:
@@ -291,8 +293,8 @@ class PursuitDesignator(BaseDesignator):
 
     def act_batch(self, obs: NDArray[np.floating]) -> NDArray[np.float32]:
         """The actions ``(N, action_dim)`` for observations ``(N, obs_dim)``: row i is
-        ``act(obs[i])`` bit for bit, in one pass of array operations (the residual's base in a
-        vector env)."""
+        ``act(obs[i])`` bit for bit, with one compiled call for all rows (the residual's base in
+        a vector env)."""
         o = np.asarray(obs)
         if o.ndim != 2:
             raise ValueError(f"act_batch needs observations of shape (N, obs_dim), got {o.shape}")
