@@ -296,13 +296,20 @@ def read_bundle(path: str | Path) -> Bundle:
     return Bundle(directory, manifest)
 
 
+REWARD_FIELDS: tuple[str, ...] = ("reward", "track_sigma")
+"""``LeaderFollowConfig`` fields that enter only the reward (the weights and the tracking
+term's width): a training preset may shape them; evaluation uses the env's."""
+
+
 def check_env_matches(bundle: Bundle, env: Any) -> list[str]:
     """Refuse an env the policy was not trained for; return the world fields that differ.
 
     The observation and action spaces must equal the manifest's, and every robot, trajectory,
-    sensing and action setting (``LeaderFollowConfig`` fields except ``level``, ``reward`` and
-    ``world``, plus :data:`ROBOT_WORLD_FIELDS`) must equal the training env's. Obstacles and
-    the leader's behaviour may differ (a transfer); their differing field names are returned.
+    sensing and action setting (``LeaderFollowConfig`` fields except ``level``, ``world`` and
+    the reward-only :data:`REWARD_FIELDS`, plus :data:`ROBOT_WORLD_FIELDS`) must equal the
+    training env's. The reward may differ (training-only shaping: the policy sees and does the
+    same). Obstacles and the leader's behaviour may differ (a transfer); their differing field
+    names are returned.
 
     Raises:
         ValueError: spaces or robot settings differ, naming them.
@@ -325,7 +332,7 @@ def check_env_matches(bundle: Bundle, env: Any) -> list[str]:
         raise ValueError(f"{type(base).__name__}: not a TrajExt environment (no config)")
     now = config.to_dict()
     then = m["env_config"]
-    own = [k for k in now if k not in ("level", "reward", "world")]
+    own = [k for k in now if k not in ("level", "world", *REWARD_FIELDS)]
     differ = [k for k in own if _norm(now[k]) != _norm(then.get(k))]
     differ += [
         k for k in ROBOT_WORLD_FIELDS if _norm(now["world"][k]) != _norm(then["world"].get(k))

@@ -133,8 +133,9 @@ def test_model_for_other_robot_settings_is_refused(run_dir: Path) -> None:
         load_policy(run_dir, gym.make(ENV_ID, lidar_rays=8))
     with pytest.raises(ValueError, match="v_max"):
         load_policy(run_dir, gym.make(ENV_ID, v_max=0.3))
-    # another level is a transfer: allowed
+    # another level is a transfer, other reward settings are training-only shaping: allowed
     assert load_policy(run_dir, gym.make("TrajExt/LeaderFollowCluttered-v0")) is not None
+    assert load_policy(run_dir, gym.make(ENV_ID, track_sigma=1.5, reward={"alive": 1.0}))
 
 
 def test_overwrite_removes_the_old_runs_statistics(
