@@ -6,8 +6,11 @@ that target into the region measured for the restrictions (``PursuitDesignator.s
 a disc at rest, a forward wedge while cruising) and executes the result. No pursuit decision is
 inside: only the shape of what the limits accept. The PPO settings are ``ppo_plain``'s.
 
-    python docs/results/scripts/reachable_ppo.py train SEED STEPS OUT_DIR
-    python docs/results/scripts/reachable_ppo.py eval SEED EPISODES OUT_DIR
+    python docs/results/scripts/reachable_ppo.py train SEED STEPS OUT_DIR [stop]
+    python docs/results/scripts/reachable_ppo.py eval SEED EPISODES OUT_DIR [stop]
+
+With ``stop`` the env has ``stop_action=True``: a third action component ``> 0`` is a NONE
+(brake at the end of the current segment, no rejection), passed through unprojected.
 
 ``eval`` plays the validation episodes (``1,050,000 + i``, as ``evaluate.py --seed 5``) with
 the deterministic policy and with pursuit, and prints the paired difference with a bootstrap
@@ -56,13 +59,16 @@ class ReachableAction(gym.ActionWrapper):
     def action(self, action: Any) -> Any:
         d = self.pursuit.decode(self._obs)
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        waypoint = self.pursuit.shape_step(d, d["anchor"] + self.scale * a)
-        return self.pursuit.codec.target_to_action(self._obs, waypoint)
+        waypoint = self.pursuit.shape_step(d, d["anchor"] + self.scale * a[:2])
+        stop = bool(a[2] > 0.0) if a.shape[0] == 3 else None
+        return self.pursuit.codec.target_to_action(self._obs, waypoint, stop=stop)
 
 
-def make_env(train: bool) -> gym.Env:
-    shaping = {"reward": {"collision": 30.0, "leader_lost": 30.0}} if train else {}
-    return ReachableAction(gym.make(ENV_ID, **shaping))
+def make_env(train: bool, stop: bool = False) -> gym.Env:
+    kwargs: dict[str, Any] = {"reward": {"collision": 30.0, "leader_lost": 30.0}} if train else {}
+    if stop:
+        kwargs["stop_action"] = True
+    return ReachableAction(gym.make(ENV_ID, **kwargs))
 
 
 def episode_return(env: gym.Env, act: Any, seed: int) -> tuple[float, dict[str, Any]]:
@@ -81,9 +87,12 @@ def main() -> None:
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     mode, seed, count, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), Path(sys.argv[4])
+    stop = sys.argv[5:] == ["stop"]
     torch.set_num_threads(1)
     if mode == "train":
-        venv = make_vec_env(lambda: make_env(True), n_envs=8, seed=seed, vec_env_cls=DummyVecEnv)
+        venv = make_vec_env(
+            lambda: make_env(True, stop), n_envs=8, seed=seed, vec_env_cls=DummyVecEnv
+        )
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
         policy_kwargs = {
             "net_arch": [128, 128],
@@ -103,9 +112,11 @@ def main() -> None:
         venv.save(str(out / "vecnormalize.pkl"))
         return
     model = PPO.load(out / "model.zip", device="cpu")
-    stats = VecNormalize.load(str(out / "vecnormalize.pkl"), DummyVecEnv([lambda: make_env(False)]))
-    env = make_env(False)
-    plain = gym.make(ENV_ID)
+    stats = VecNormalize.load(
+        str(out / "vecnormalize.pkl"), DummyVecEnv([lambda: make_env(False, stop)])
+    )
+    env = make_env(False, stop)
+    plain = gym.make(ENV_ID, stop_action=stop)
     pursuit = make_designator("pursuit", plain)
     ours, theirs, lost, collided = [], [], [], []
     for i in range(count):
