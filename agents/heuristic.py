@@ -287,6 +287,7 @@ class PursuitDesignator(BaseDesignator):
         return out[0] if single else out
 
     def act(self, obs: NDArray[np.floating], env: gym.Env | None = None) -> NDArray[np.float32]:
+        # (act_batch(obs[None])[0] gives the same bits, but its batch checks cost ~8 µs a call)
         d = self.decode(obs)
         action = self.codec.target_to_action(obs, self.designate(d), stop=self._stop)
         return validate_action(action, self.action_space)

@@ -1047,9 +1047,8 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             others = np.flatnonzero(ev.check.ok & ~ev.ok).tolist()
         else:
             others = np.flatnonzero(~ev.ok).tolist()
-        for i in others:
-            for name in ev.violations[i]:
-                mask[i, _VIOLATION_INDEX[name]] = True
+        for i in others:  # (their limit columns are all False)
+            mask[i] = violation_mask(ev.violations[i])
         return mask
 
     def _sweep_driven(self, t0: float, t1: float) -> SweepHit | None:
