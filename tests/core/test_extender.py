@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -217,7 +219,15 @@ def test_evaluate_does_not_change_state() -> None:
 
 @pytest.mark.parametrize(
     "bad",
-    [[np.nan, 0.0], [0.0, np.inf], [1.0, 2.0, 3.0], [[1.0, 2.0]], "ab"],
+    [
+        [np.nan, 0.0],
+        [0.0, np.inf],
+        [1.0, 2.0, 3.0],
+        [[1.0, 2.0]],
+        "ab",
+        (math.nan, 0.0),  # tuples of two Python floats take a shortcut: still checked
+        (0.0, -math.inf),
+    ],
 )
 def test_bad_waypoint_raises_and_leaves_state_unchanged(bad: object) -> None:
     ex = _paper_extender(Restrictions())

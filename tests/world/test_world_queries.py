@@ -220,6 +220,13 @@ def test_sweep_batch_and_validate_batch_agree_with_single_sweeps() -> None:
     assert [math.isfinite(x) for x in t] == [h is not None for h in single]
     verdicts = world.validate_batch(coeffs, 0.0, 4.0)
     assert verdicts == [("collision",) if h is not None else () for h in single]
+    # the validator (the extender's per-candidate test) answers as the full sweep, also for
+    # segments starting at a later time (its interval is t_end - t0, not the duration)
+    later = [PolySegment(7.3 + 0.1 * i, s.duration, s.coeffs) for i, s in enumerate(segs)]
+    for s in segs + later:
+        assert world.validator(s) == (("collision",) if world.sweep(s) is not None else ())
+    with pytest.raises(ValueError, match="PolySegment"):
+        world.validator(coeffs[0])  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="coeffs"):
         world.sweep_batch(np.zeros((3, 6)), 0.0, 4.0)
     with pytest.raises(ValueError, match="duration"):

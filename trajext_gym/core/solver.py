@@ -172,6 +172,12 @@ def _affine_restart(
 
 def _as_xy(waypoint: ArrayLike, what: str = "waypoint") -> tuple[float, float]:
     """A finite ``(2,)`` point as two floats (``ValueError`` naming ``what`` otherwise)."""
+    if type(waypoint) is tuple and len(waypoint) == 2:  # two Python floats: no array needed
+        x, y = waypoint
+        if type(x) is float and type(y) is float:
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise ValueError(f"{what} must be finite, got {[x, y]}")
+            return x, y
     w = np.asarray(waypoint, dtype=np.float64)
     if w.shape != (2,):
         raise ValueError(f"{what} must have shape (2,), got {w.shape}")

@@ -98,7 +98,8 @@ class _SweepValidator:
         self.world = world
 
     def __call__(self, segment: PolySegment) -> tuple[str, ...]:
-        return self.world.validator(segment)
+        # World.validator without its type check: the extender passes its own PolySegments
+        return ("collision",) if self.world._hits_along(segment) else ()
 
     def validate_batch(
         self, coeffs: FloatArray, t0: float, duration: float
@@ -875,13 +876,13 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         px, py = self._pos.tolist()
         lx, ly = lp.tolist()
         distance = math.hypot(lx - px, ly - py)
-        visible = bool(distance <= cfg.sight_range and world.line_of_sight(self._pos, lp))
+        visible = distance <= cfg.sight_range and world.geometry.segment_clear(px, py, lx, ly)
         if visible:
             self._seen_position = lp.copy()
             self._seen_velocity = leader.velocity.copy()
             self._seen_time = t
         lost = distance > cfg.lost_distance or (t - self._seen_time) > cfg.lost_time
-        return distance, visible, lost, world.lidar(self._pos, self._heading)
+        return distance, visible, lost, world._lidar(px, py, self._heading)
 
     def _reward_terms(
         self, distance: float, rejected: bool, jump: float, collision: bool, lost: bool

@@ -472,8 +472,14 @@ class World:
         heading = float(heading)
         if not math.isfinite(heading):
             raise ValueError(f"heading must be finite, got {heading}")
-        geom = self._require()
+        self._require()
         x, y = p.tolist()
+        return self._lidar(x, y, heading)
+
+    def _lidar(self, x: float, y: float, heading: float) -> FloatArray:
+        """:meth:`lidar` at ``(x, y)`` for a finite ``heading`` (arguments already checked)."""
+        geom = self._geometry
+        assert geom is not None
         return geom.lidar(
             x, y, math.cos(heading), math.sin(heading), self._ray_units, self.config.lidar_range
         )
@@ -635,7 +641,18 @@ class World:
     def validator(self, segment: PolySegment) -> tuple[str, ...]:
         """``TrajectoryExtender`` validator: ``("collision",)`` if the robot would hit something
         over the whole segment, ``()`` otherwise."""
-        return ("collision",) if self.sweep(segment) is not None else ()
+        if not isinstance(segment, PolySegment):
+            raise ValueError(f"segment must be a PolySegment, got {type(segment).__name__}")
+        return ("collision",) if self._hits_along(segment) else ()
+
+    def _hits_along(self, segment: PolySegment) -> bool:
+        """:meth:`sweep` of the robot over the whole ``segment`` is not None (the same kernel
+        call on the same floats, without the interval checks and the hit record)."""
+        t0 = segment.t0
+        t_clear = self._sweep_local(
+            segment.coeffs[None, :, :], 0.0, segment.t_end - t0, float(self.config.robot_radius)
+        )[0]
+        return bool(t_clear[0] != math.inf)
 
     def validate_batch(
         self, coeffs: ArrayLike, t0: float, duration: float
