@@ -10,10 +10,10 @@ from pathlib import Path
 
 import gymnasium as gym
 import pytest
+from _scripts import ROOT, assert_one_line_error, run_script
 
 import trajext_gym  # noqa: F401
 
-ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "TrajExt/LeaderFollow-v0"
 TINY = """
 default:
@@ -31,21 +31,7 @@ default:
 
 
 def run(script: str, *args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, str(ROOT / script), *args, "--no-progress-bar"],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-
-
-def one_line_error(proc: subprocess.CompletedProcess[str], needle: str) -> None:
-    assert proc.returncode == 2, (proc.returncode, proc.stderr)
-    assert "Traceback" not in proc.stderr, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert needle in lines[0], lines[0]
+    return run_script(script, *args, "--no-progress-bar", cwd=cwd)
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +73,7 @@ def test_model_without_its_manifest_is_refused(run_dir: Path, tmp_path: Path) ->
     with pytest.raises(ValueError, match=r"no manifest\.json"):
         load_policy(tmp_path / "model.zip", gym.make(ENV_ID))
     proc = run("evaluate.py", "--model", str(tmp_path / "model.zip"), "--episodes", "1")
-    one_line_error(proc, "not a complete model bundle")
+    assert_one_line_error(proc, "not a complete model bundle")
 
 
 @pytest.mark.parametrize("damage", ["drop_stats", "swap_stats", "truncate_model"])
@@ -123,7 +109,7 @@ def test_rl_zoo_run_folder_with_unreadable_config_is_refused_clearly(
     for name in ("config.yml", "args.yml"):
         (zoo / "TrajExt-LeaderFollow-v0" / name).write_text("!!python/object/apply:x []\n")
     proc = run("evaluate.py", "--model", str(zoo / "model.zip"), "--episodes", "1")
-    one_line_error(proc, "not an RL Zoo YAML file")
+    assert_one_line_error(proc, "not an RL Zoo YAML file")
 
 
 def test_model_for_other_robot_settings_is_refused(run_dir: Path) -> None:
@@ -159,7 +145,7 @@ def test_overwrite_removes_the_old_runs_statistics(
 def test_overwrite_refuses_a_folder_that_is_not_a_run(tmp_path: Path, preset: Path) -> None:
     (tmp_path / "precious.txt").write_text("keep me")
     proc = run("train.py", "--hyperparams", str(preset), "--out", str(tmp_path), "--overwrite")
-    one_line_error(proc, "refusing to delete")
+    assert_one_line_error(proc, "refusing to delete")
     assert (tmp_path / "precious.txt").read_text() == "keep me"
 
 
@@ -168,7 +154,9 @@ def test_overwrite_refuses_a_folder_that_is_not_a_run(tmp_path: Path, preset: Pa
 
 def test_finished_run_refuses_resume_without_more_timesteps(run_dir: Path) -> None:
     before = (run_dir / "model.zip").read_bytes()
-    one_line_error(run("train.py", "--out", str(run_dir), "--resume"), "has finished (384 steps)")
+    assert_one_line_error(
+        run("train.py", "--out", str(run_dir), "--resume"), "has finished (384 steps)"
+    )
     assert (run_dir / "model.zip").read_bytes() == before
 
 
@@ -247,17 +235,17 @@ def test_checkpoint_names_say_the_steps_of_their_weights(run_dir: Path) -> None:
 def test_bad_presets_are_one_line_errors(tmp_path: Path, text: str, needle: str) -> None:
     (tmp_path / "bad.yml").write_text(text)
     proc = run("train.py", "--hyperparams", str(tmp_path / "bad.yml"), "--out", str(tmp_path / "o"))
-    one_line_error(proc, needle)
+    assert_one_line_error(proc, needle)
     assert not (tmp_path / "o").exists()  # nothing was written
 
 
-def test_subproc_bad_env_kwargs_is_a_one_line_error(tmp_path: Path, preset: Path) -> None:
+def test_subproc_bad_env_kwargs_is_a_assert_one_line_error(tmp_path: Path, preset: Path) -> None:
     (tmp_path / "bad.yml").write_text(TINY + "  env_kwargs: {nope: 1}\n")
     proc = run(
         "train.py", "--hyperparams", str(tmp_path / "bad.yml"), "--vec-env", "subproc",
         "--out", str(tmp_path / "o"),
     )  # fmt: skip
-    one_line_error(proc, "unknown LeaderFollowConfig key")
+    assert_one_line_error(proc, "unknown LeaderFollowConfig key")
 
 
 @pytest.mark.parametrize("where", ["dir", "under_file"])
@@ -265,12 +253,12 @@ def test_evaluate_checks_output_paths_before_running(tmp_path: Path, where: str)
     (tmp_path / "afile").write_text("")
     target = tmp_path if where == "dir" else tmp_path / "afile" / "out.json"
     proc = run("evaluate.py", "--designators", "pursuit", "--episodes", "1", "--json", str(target))
-    one_line_error(proc, "--json")
+    assert_one_line_error(proc, "--json")
     proc = run(
         "evaluate.py", "--designators", "pursuit", "--episodes", "1",
         "--plots", str(tmp_path / "afile" / "plots"),
     )  # fmt: skip
-    one_line_error(proc, "--plots")
+    assert_one_line_error(proc, "--plots")
 
 
 def test_help_does_not_state_two_defaults() -> None:

@@ -6,10 +6,8 @@ dev install; skipped without it.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -21,36 +19,20 @@ pytest.importorskip("jax")
 pytest.importorskip("h5py")
 
 import gymnasium  # noqa: E402
+from _scripts import ROOT, load_script, main_error, run_script  # noqa: E402
 
 import trajext_gym  # noqa: E402
 from agents import make_designator  # noqa: E402
 from trajext_gym.envs import VIOLATION_NAMES  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "examples" / "make_dataset.py"
 ENV_ID = "TrajExt/LeaderFollow-v0"
 KWARGS = {"follow_distance": 1.2, "max_episode_steps": 25}
 
 
-def _script_module() -> Any:
-    spec = importlib.util.spec_from_file_location("make_dataset", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("make_dataset", module)  # (dataclasses look their module up)
-    spec.loader.exec_module(module)
-    return module
-
-
 def run(*args: str, datasets: Path) -> subprocess.CompletedProcess[str]:
     env = {"MINARI_DATASETS_PATH": str(datasets), "PATH": "/usr/bin:/bin"}
-    return subprocess.run(
-        [sys.executable, str(SCRIPT), *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env=env,
-    )
+    return run_script(SCRIPT, *args, env=env)
 
 
 @pytest.fixture(scope="module")
@@ -108,7 +90,7 @@ def test_loads_back_with_episode_count_shapes_and_infos(dataset: Any) -> None:
 
 
 def test_recorded_rewards_equal_a_replay_of_the_same_seed(dataset: Any) -> None:
-    mod = _script_module()
+    mod = load_script(SCRIPT)
     env = dataset.recover_environment()
     assert env.spec.id == ENV_ID and env.spec.max_episode_steps == KWARGS["max_episode_steps"]
     assert env.unwrapped.config.follow_distance == KWARGS["follow_distance"]
@@ -170,17 +152,8 @@ def test_bad_input_is_a_one_line_error_before_any_work(
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    from agents.cli import run_main
-
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
-    mod = _script_module()
-    try:
-        status = run_main(mod.main, args)
-    except SystemExit as exc:  # argparse's own errors
-        status = exc.code
-    assert status == 2
-    err = capsys.readouterr().err
-    assert message in err and len(err.strip().splitlines()) == 1
+    assert message in main_error(load_script(SCRIPT).main, args, capsys)
     assert list(tmp_path.iterdir()) == []  # nothing written
 
 

@@ -9,26 +9,18 @@ import sys
 from pathlib import Path
 
 import pytest
+from _scripts import ROOT
+from _scripts import main_error as error_of
 
-ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-import evaluate  # noqa: E402
-import sweep  # noqa: E402
-import train_rllib  # noqa: E402
-from agents.cli import run_main  # noqa: E402
+import evaluate
+import sweep
+import train_rllib
 
 ENV_ID = "TrajExt/LeaderFollow-v0"
 HAS_RAY = importlib.util.find_spec("ray") is not None
-
-
-def error_of(main, argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
-    """Run a script's main; assert exit status 2 and one stderr line; return that line."""
-    assert run_main(main, argv) == 2
-    lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 1, lines
-    return lines[0]
 
 
 def test_unknown_env_id(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:

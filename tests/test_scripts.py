@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _scripts import ROOT, assert_one_line_error
+from _scripts import run_script as run
 
-ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "TrajExt/LeaderFollow-v0"
 TINY = """
 default:
@@ -36,16 +35,6 @@ METRICS = (
     "mean_distance_error",
     "mean_decision_ms",
 )
-
-
-def run(script: str, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, str(ROOT / script), *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
 
 
 @pytest.fixture(scope="module")
@@ -195,12 +184,7 @@ def test_bad_cli_input_exits_with_one_line(
     script: str, args: list[str], message: str, tmp_path: Path
 ) -> None:
     out = ["--out", str(tmp_path / "run")] if script == "train.py" else []
-    proc = run(script, *args, *out)
-    assert proc.returncode != 0
-    assert "Traceback" not in proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert message in lines[0]
+    assert_one_line_error(run(script, *args, *out), message)
 
 
 def test_train_with_subprocess_envs(tmp_path: Path) -> None:

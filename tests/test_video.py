@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import gymnasium
 import numpy as np
 import pytest
+from _scripts import ROOT, load_script, main_error
+from _scripts import run_script as run
 
 import trajext_gym  # noqa: F401  (registers the ids)
 from agents import make_designator
@@ -27,7 +26,6 @@ pytest.importorskip("pygame")
 iio = pytest.importorskip("imageio.v3")
 pytest.importorskip("imageio_ffmpeg")
 
-ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "TrajExt/LeaderFollow-v0"
 
 
@@ -35,16 +33,6 @@ def read_mp4(path: Path) -> tuple[np.ndarray, dict[str, Any]]:
     """All frames ``(N, H, W, 3)`` and the metadata (fps, codec) of an MP4, decoded by ffmpeg."""
     frames = iio.imread(path, index=None, plugin="FFMPEG")
     return frames, iio.immeta(path, plugin="FFMPEG")
-
-
-def run(script: str, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, str(ROOT / script), *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
 
 
 @pytest.fixture
@@ -78,17 +66,6 @@ def test_gif_and_png_strip(env: Any, tmp_path: Path) -> None:
     png = write_video(tmp_path / "ep.png", rec.frames, strip_frames=4)
     with Image.open(png) as im:
         assert im.size == (3 * 640, 2 * 640)  # 4 frames, 3 per row
-
-
-def load_script(script: str) -> Any:
-    """A script of the repository as a module (its ``main(argv)`` runs in this process)."""
-    name = Path(script).stem
-    spec = importlib.util.spec_from_file_location(name, ROOT / script)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault(name, module)  # (dataclasses look their module up)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_recording_is_the_evaluated_episode_and_repeatable(env: Any) -> None:
@@ -191,14 +168,6 @@ def test_bad_video_input_is_a_one_line_error(
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    from agents.cli import run_main
-
     monkeypatch.chdir(ROOT)
-    try:
-        status = run_main(load_script(script).main, args)
-    except SystemExit as exc:  # argparse's own errors
-        status = exc.code
-    assert status == 2
-    err = capsys.readouterr().err
-    assert message in err and len(err.strip().splitlines()) == 1
+    assert message in main_error(load_script(script).main, args, capsys)
     assert not (ROOT / "x.mp4").exists() and not (ROOT / "x.avi").exists()
