@@ -103,9 +103,9 @@ def validate_action(action: NDArray[np.floating], space: gym.spaces.Box) -> NDAr
     a = np.asarray(action, dtype=np.float32)
     if a.shape != space.shape:
         raise ValueError(f"action shape {a.shape} != action space shape {space.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"non-finite action {a}")
-    if np.any(a < space.low) or np.any(a > space.high):
+    if not ((a >= space.low) & (a <= space.high)).all():  # (NaN and ±inf fail it too)
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"non-finite action {a}")
         raise ValueError(f"action {a} outside the action space [{space.low}, {space.high}]")
     return a
 
@@ -116,18 +116,17 @@ def validate_actions(actions: NDArray[np.floating], space: gym.spaces.Box) -> ND
     a = np.asarray(actions, dtype=np.float32)
     if a.ndim != len(space.shape) + 1 or a.shape[1:] != space.shape:
         raise ValueError(f"actions shape {a.shape} != (N, *{space.shape})")
+    if ((a >= space.low) & (a <= space.high)).all():  # (NaN and ±inf fail it too)
+        return a
     axes = tuple(range(1, a.ndim))
     bad = ~np.all(np.isfinite(a), axis=axes)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise ValueError(f"non-finite action {a[i]} in row {i}")
-    bad = np.any((a < space.low) | (a > space.high), axis=axes)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise ValueError(
-            f"action {a[i]} in row {i} outside the action space [{space.low}, {space.high}]"
-        )
-    return a
+    i = int(np.flatnonzero(np.any((a < space.low) | (a > space.high), axis=axes))[0])
+    raise ValueError(
+        f"action {a[i]} in row {i} outside the action space [{space.low}, {space.high}]"
+    )
 
 
 DesignatorFactory = Callable[..., Designator]

@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from agents._kernels import pursuit_rows
 from agents.base import BaseDesignator, register, validate_action, validate_actions
+from trajext_gym.envs import target_to_action
 
 __all__ = [
     "FeasibleSearchDesignator",
@@ -289,8 +290,7 @@ class PursuitDesignator(BaseDesignator):
     def act(self, obs: NDArray[np.floating], env: gym.Env | None = None) -> NDArray[np.float32]:
         # (act_batch(obs[None])[0] gives the same bits, but its batch checks cost ~8 µs a call)
         d = self.decode(obs)
-        action = self.codec.target_to_action(obs, self.designate(d), stop=self._stop)
-        return validate_action(action, self.action_space)
+        return validate_action(self._action(d, self.designate(d)), self.action_space)
 
     def act_batch(self, obs: NDArray[np.floating]) -> NDArray[np.float32]:
         """The actions ``(N, action_dim)`` for observations ``(N, obs_dim)``: row i is
@@ -300,8 +300,12 @@ class PursuitDesignator(BaseDesignator):
         if o.ndim != 2:
             raise ValueError(f"act_batch needs observations of shape (N, obs_dim), got {o.shape}")
         d = self.decode(o)
-        action = self.codec.target_to_action(o, self.designate(d), stop=self._stop)
-        return validate_actions(action, self.action_space)
+        return validate_actions(self._action(d, self.designate(d)), self.action_space)
+
+    def _action(self, d: dict[str, FloatArray], target: FloatArray) -> NDArray[np.float32]:
+        """``codec.target_to_action`` from the already decoded observation(s) ``d`` (the
+        anchor it would decode again)."""
+        return target_to_action(target, d["anchor"], self.config.action_scale, self._stop)
 
 
 @register("pursuit")
@@ -489,16 +493,17 @@ class FeasibleSearchDesignator(PursuitDesignator):
         return targets, np.concatenate(([0.0], cost[best]))
 
     def _actions(
-        self, obs: NDArray[np.floating], targets: FloatArray, stop: bool
+        self, d: dict[str, FloatArray], targets: FloatArray, stop: bool
     ) -> NDArray[np.float32]:
+        """The actions ``(K, dim)`` designating ``targets (K, 2)`` from the decoded ``d``."""
         s = stop if self.config.stop_action else None
-        return np.stack([self.codec.target_to_action(obs, t, stop=s) for t in targets])
+        return target_to_action(targets, d["anchor"], self.config.action_scale, s)
 
     def act(self, obs: NDArray[np.floating], env: gym.Env | None = None) -> NDArray[np.float32]:
         base: Any = self._require_env(env).unwrapped
         d = self.decode(obs)
         targets, cost = self.candidates(d)
-        actions = self._actions(obs, targets, stop=False)
+        actions = self._actions(d, targets, stop=False)
         goal = self.pursuit_target(d)
         leader_speed = float(np.linalg.norm(d["leader_velocity"]))
         idle = (
@@ -526,7 +531,7 @@ class FeasibleSearchDesignator(PursuitDesignator):
             miss = float(np.linalg.norm(targets[best] - goal))
             if miss > max(float(np.linalg.norm(goal - d["anchor"])), 0.3):
                 self.last_choice = -1
-                return self._actions(obs, d["anchor"][None, :], stop=True)[0]
+                return self._actions(d, d["anchor"][None, :], stop=True)[0]
         if np.any(usable):
             # among the accepted safe ones, the best rank plus a preference for curvature margin
             score = cost + self.search.margin_weight * np.asarray(result.max_curvature) / (
@@ -592,8 +597,8 @@ class FeasibleSearchDesignator(PursuitDesignator):
         """Voluntary stop: NONE with the stop component, else the anchor waypoint if accepted."""
         if self.config.stop_action:
             self.last_choice = -1
-            return self._actions(obs, d["anchor"][None, :], stop=True)[0]
-        hold = self._actions(obs, d["anchor"][None, :], stop=False)
+            return self._actions(d, d["anchor"][None, :], stop=True)[0]
+        hold = self._actions(d, d["anchor"][None, :], stop=False)
         if bool(base.check_waypoint(hold[0]).ok):
             self.last_choice = -1
             return hold[0]

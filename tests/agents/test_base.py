@@ -44,7 +44,11 @@ def test_base_designator_needs_a_box() -> None:
     ("action", "message"),
     [
         (np.array([0.0, np.nan]), "non-finite"),
+        (np.array([np.inf, 0.0]), "non-finite"),
+        (np.array([-np.inf, 0.0]), "non-finite"),
+        (np.array([1.5, np.nan]), "non-finite"),  # the non-finite entry is named first
         (np.array([0.0, 1.5]), "outside"),
+        (np.array([-1.0 - 1e-6, 0.0]), "outside"),
         (np.array([0.0, 0.0, 0.0]), "shape"),
     ],
 )

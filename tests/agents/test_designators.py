@@ -575,5 +575,7 @@ def test_validate_actions_names_the_bad_row() -> None:
         validate_actions(np.array([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.0]]), space)
     with pytest.raises(ValueError, match="row 2 outside"):
         validate_actions(np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 1.5]]), space)
+    with pytest.raises(ValueError, match=r"non-finite action .* in row 2"):  # before any range
+        validate_actions(np.array([[0.0, 1.5], [0.0, 0.0], [-np.inf, 0.0]]), space)
     with pytest.raises(ValueError, match="shape"):
         validate_actions(np.zeros((3, 3)), space)
