@@ -259,3 +259,20 @@ def test_residual_with_normalisation_and_evaluations_trains_on_every_vec_env(
     evaluations = np.load(out / "eval" / "evaluations.npz")
     assert evaluations["results"].shape[0] == 2  # eval_freq 128 over 256 steps
     assert (out / "best" / "manifest.json").is_file()
+
+
+def test_training_step_benchmark_prints_its_figure_and_checks_its_input() -> None:
+    proc = run(
+        "benchmarks/bench_training_step.py", "--num-envs", "2", "--steps", "3", "--repeats", "2"
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    line = proc.stdout.strip().splitlines()[-1]
+    assert "N = 2:" in line and "best of 2 passes of 3 vector steps" in line
+    assert float(line.split("N = 2: ")[1].split(" ")[0]) > 0
+    for args, message in (
+        (["--steps", "0"], "--steps must be >= 1"),
+        (["--env", "CartPole-v1"], "--env must be one of"),
+    ):
+        proc = run("benchmarks/bench_training_step.py", *args)
+        assert proc.returncode == 2 and message in proc.stderr
+        assert "Traceback" not in proc.stderr
