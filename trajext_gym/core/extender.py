@@ -17,7 +17,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from trajext_gym.core.polynomial import PiecewiseTrajectory, PolySegment
 from trajext_gym.core.restrictions import BatchCheckResult, CheckResult, Restrictions
-from trajext_gym.core.solver import ExtensionSolver
+from trajext_gym.core.solver import (
+    ExtensionSolver,
+    _as_waypoints,  # (K, 2) -> a finite float64 array
+)
 from trajext_gym.core.solver import _as_xy as _waypoint_xy  # (2,) -> two finite floats
 
 __all__ = [
@@ -358,12 +361,7 @@ class TrajectoryExtender:
 
     def evaluate_batch(self, waypoints: ArrayLike) -> BatchEvaluation:
         """Candidates and verdicts for ``waypoints (K, 2)`` in one vectorised call; no state change."""
-        w = np.asarray(waypoints, dtype=np.float64)
-        if w.ndim != 2 or w.shape[1] != 2:
-            raise ValueError(f"waypoints must have shape (K, 2), got {w.shape}")
-        if not np.all(np.isfinite(w)):
-            bad = np.flatnonzero(~np.all(np.isfinite(w), axis=1))
-            raise ValueError(f"waypoints must be finite; rows {bad[:10].tolist()} are not")
+        w = _as_waypoints(waypoints)
         k = w.shape[0]
         duration = self._solver.duration
         if self._state is ExtenderState.EXECUTE:

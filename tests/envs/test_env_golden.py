@@ -1,0 +1,159 @@
+"""Golden episodes: the env's transitions, bit for bit, against digests recorded from the code
+of 2026-12-20 (commit 407ffbd), so that a rewrite of the step (compiled stages, array state)
+can show it changed nothing.
+
+Each case plays whole episodes of one id and config under one designator and hashes, step by
+step, the observation, the reward (float64), ``terminated``/``truncated`` and the info entries
+that describe the step (acceptance, violation mask, stop/coast flags, state, collision, leader
+flags, distance, cost, reward terms, waypoint). ``random`` covers rejections, voluntary stops
+and coasting; ``pursuit`` covers long accepted runs, yielding and replanning leaders.
+
+Regenerate the digests (only for an intended change of the episodes, with a CHANGELOG entry):
+``python tests/envs/test_env_golden.py --write``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import trajext_gym  # noqa: F401  (registers the ids)
+from agents import make_designator
+
+DATA = Path(__file__).resolve().parent / "data" / "golden_episodes.json"
+EPISODES = 3
+
+#: (case name, env id, config overrides, designator)
+CASES: list[tuple[str, str, dict[str, Any], str]] = [
+    ("open-random", "TrajExt/LeaderFollowOpen-v0", {}, "random"),
+    ("open-pursuit", "TrajExt/LeaderFollowOpen-v0", {}, "pursuit"),
+    ("default-random", "TrajExt/LeaderFollow-v0", {}, "random"),
+    ("default-pursuit", "TrajExt/LeaderFollow-v0", {}, "pursuit"),
+    ("cluttered-random", "TrajExt/LeaderFollowCluttered-v0", {}, "random"),
+    ("cluttered-pursuit", "TrajExt/LeaderFollowCluttered-v0", {}, "pursuit"),
+    ("stop-action-random", "TrajExt/LeaderFollow-v0", {"stop_action": True}, "random"),
+    ("stop-action-pursuit", "TrajExt/LeaderFollow-v0", {"stop_action": True}, "pursuit"),
+    ("m3-random", "TrajExt/LeaderFollow-v0", {"m": 3}, "random"),
+    ("m3-pursuit", "TrajExt/LeaderFollow-v0", {"m": 3}, "pursuit"),
+    (
+        "no-collision-check-random",
+        "TrajExt/LeaderFollowCluttered-v0",
+        {"collision_check": False},
+        "random",
+    ),
+    (
+        "no-collision-check-pursuit",
+        "TrajExt/LeaderFollowCluttered-v0",
+        {"collision_check": False},
+        "pursuit",
+    ),
+]
+
+_INFO_KEYS = (
+    "t",
+    "accepted",
+    "restriction_failed",
+    "violation_mask",
+    "voluntary_stop",
+    "coasting",
+    "stopped",
+    "state",
+    "collision",
+    "collision_with",
+    "leader_lost",
+    "leader_visible",
+    "distance_to_leader",
+    "distance_error",
+    "cost",
+    "waypoint",
+    "is_success",
+)
+
+
+def _feed(h: Any, value: Any) -> None:
+    if isinstance(value, np.ndarray):
+        h.update(value.dtype.str.encode())
+        h.update(np.ascontiguousarray(value).tobytes())
+    elif isinstance(value, (bool, np.bool_)):
+        h.update(b"T" if value else b"F")
+    elif isinstance(value, (float, np.floating)):
+        h.update(np.float64(value).tobytes())
+    elif isinstance(value, (int, np.integer)):
+        h.update(int(value).to_bytes(8, "little", signed=True))
+    elif isinstance(value, str):
+        h.update(value.encode() + b"\0")
+    elif isinstance(value, dict):
+        for k in sorted(value):
+            h.update(k.encode())
+            _feed(h, value[k])
+    else:
+        raise TypeError(f"cannot hash {type(value).__name__}")
+
+
+def digest(env_id: str, overrides: dict[str, Any], designator: str) -> dict[str, Any]:
+    """The case's digest and counts (steps, accepted, rejected, stops, coasting, collisions)."""
+    env = gym.make(env_id, **overrides)
+    d = make_designator(designator, env, seed=11)
+    h = hashlib.sha256()
+    counts = dict.fromkeys(("steps", "accepted", "rejected", "stops", "coasting", "collisions"), 0)
+    for ep in range(EPISODES):
+        obs, info = env.reset(seed=2000 + ep)
+        d.reset(seed=ep)
+        _feed(h, obs)
+        _feed(h, {k: info[k] for k in _INFO_KEYS})
+        done = False
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(d.act(obs, env))
+            for value in (obs, float(reward), bool(terminated), bool(truncated)):
+                _feed(h, value)
+            _feed(h, {k: info[k] for k in _INFO_KEYS})
+            _feed(h, info["rewards"])
+            done = terminated or truncated
+            counts["steps"] += 1
+            counts["accepted"] += bool(info["accepted"])
+            counts["rejected"] += bool(info["restriction_failed"])
+            counts["stops"] += bool(info["voluntary_stop"])
+            counts["coasting"] += bool(info["coasting"])
+            counts["collisions"] += bool(info["collision"])
+    env.close()
+    return {"sha256": h.hexdigest(), **counts}
+
+
+@pytest.fixture(scope="module")
+def golden() -> dict[str, Any]:
+    return json.loads(DATA.read_text())
+
+
+@pytest.mark.parametrize(
+    ("name", "env_id", "overrides", "designator"), CASES, ids=[c[0] for c in CASES]
+)
+def test_episodes_match_the_recorded_digests(
+    golden: dict[str, Any], name: str, env_id: str, overrides: dict[str, Any], designator: str
+) -> None:
+    assert digest(env_id, overrides, designator) == golden[name]
+
+
+def test_the_cases_exercise_what_they_are_for(golden: dict[str, Any]) -> None:
+    """The recorded episodes contain rejections, stops, acceptances and collisions (a digest of
+    episodes that never reject would not guard the rejection path)."""
+    total = {k: sum(golden[c[0]][k] for c in CASES) for k in ("accepted", "rejected", "collisions")}
+    assert min(total.values()) > 0, total
+    assert golden["stop-action-random"]["stops"] > 0
+    assert golden["m3-random"]["coasting"] > 0
+    assert all(golden[c[0]]["steps"] >= EPISODES for c in CASES)
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] != ["--write"]:
+        raise SystemExit("usage: python tests/envs/test_env_golden.py --write")
+    DATA.parent.mkdir(exist_ok=True)
+    out = {name: digest(env_id, kw, des) for name, env_id, kw, des in CASES}
+    DATA.write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
+    print(json.dumps(out, indent=1))
