@@ -180,6 +180,10 @@ def test_snapshot_covers_every_episode_attribute() -> None:
     env = _raw("TrajExt/LeaderFollow-v0", 0)
     static = {
         "_action_shape",
+        "_candidate_cache",  # keyed by the scene's geometry object: rebuilt for another scene
+        "_contact2",
+        "_no_coeffs",
+        "_no_prev",
         "_no_wps",
         "_no_violations",
         "_renderer",

@@ -418,23 +418,41 @@ class TrajectoryExtender:
     def _decide(self, evaluation: Evaluation | None, candidates: int) -> ExtensionResult:
         """Apply one decision at ``self._t`` and advance the decision time by ``dt``."""
         t = self._t
-        was_executing = self._state is ExtenderState.EXECUTE
         if evaluation is None:
+            reason = self._apply(None, accepted=False)
+        elif evaluation.segment is None:
+            reason = self._apply(None, accepted=False, coasting=True)
+        else:
+            reason = self._apply(evaluation.segment, accepted=evaluation.ok)
+        accepted = evaluation is not None and evaluation.segment is not None and evaluation.ok
+        seg = evaluation.segment if evaluation is not None and accepted else None
+        return ExtensionResult(accepted, self._state, seg, evaluation, reason, t, candidates)
+
+    def _apply(self, candidate: PolySegment | None, accepted: bool, coasting: bool = False) -> str:
+        """Algorithm 1's state change for one decision at ``self._t``; returns its reason.
+
+        ``coasting``: no candidate existed (STOP, before the stop point); nothing changes.
+        ``candidate`` None otherwise: NONE, STOP. A candidate is committed if ``accepted``
+        (EXECUTE; a restart from rest when it was not executing), else rejected (STOP). The
+        decision time advances by ``dt`` in every case. The one implementation of the
+        transition, for :meth:`_decide` and for a caller that evaluated its candidate itself
+        (the environment's compiled step), which must pass exactly what :meth:`evaluate` would
+        have found.
+        """
+        was_executing = self._state is ExtenderState.EXECUTE
+        if coasting:
+            reason = "coasting"
+        elif candidate is None:
             self._state = ExtenderState.STOP
             reason = "none"
-            result_seg = None
-            accepted = False
-        elif evaluation.segment is None:
-            reason, result_seg, accepted = "coasting", None, False
-        elif evaluation.ok:
-            self._commit(evaluation.segment, restart=not was_executing)
+        elif accepted:
+            self._commit(candidate, restart=not was_executing)
             reason = "extended" if was_executing else "restarted"
-            result_seg, accepted = evaluation.segment, True
         else:
             self._state = ExtenderState.STOP
-            reason, result_seg, accepted = "rejected", None, False
-        self._t = t + self._solver.dt
-        return ExtensionResult(accepted, self._state, result_seg, evaluation, reason, t, candidates)
+            reason = "rejected"
+        self._t = self._t + self._solver.dt
+        return reason
 
     def extend(self, waypoint: ArrayLike | None) -> ExtensionResult:
         """One decision: extend with ``waypoint`` (or restart from rest when stopped).

@@ -18,16 +18,17 @@ from numpy.typing import ArrayLike, NDArray
 from trajext_gym.core.extender import (
     BatchEvaluation,
     ExtenderState,
-    ExtensionResult,
     TrajectoryExtender,
 )
 from trajext_gym.core.polynomial import PolySegment, held_path
-from trajext_gym.core.restrictions import LIMIT_NAMES, CheckResult, Restrictions
+from trajext_gym.core.restrictions import _NAMES_BY_CODE, LIMIT_NAMES, CheckResult, Restrictions
 from trajext_gym.core.solver import ExtensionSolver
+from trajext_gym.envs._kernels import COLLISION, OVERFLOW, drive_and_walk_leg, evaluate_candidate
 from trajext_gym.envs.config import LeaderFollowConfig
 from trajext_gym.envs.observation import ObservationCodec
 from trajext_gym.envs.render import Renderer
 from trajext_gym.envs.reward import REWARD_TERMS, unweighted_terms, weighted_terms
+from trajext_gym.world.obstacles import Geometry
 from trajext_gym.world.world import SweepHit, World
 
 __all__ = [
@@ -83,6 +84,7 @@ def violation_names(mask: ArrayLike) -> tuple[str, ...]:
 
 
 _HEADING_SPEED = 1e-3  # m/s: below this the velocity direction is not trusted as the heading
+_ACCEPTED = frozenset(("extended", "restarted"))  # the reasons of an accepted decision
 
 
 class _SweepValidator:
@@ -472,6 +474,14 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._renderer: Renderer | None = None
         self._no_wps = np.zeros((0, 2))
         self._no_violations = np.zeros(len(VIOLATION_NAMES), dtype=np.bool_)
+        self._no_prev = np.zeros((1, 2))  # (the candidate kernel's unused argument on restarts)
+        self._no_prev.setflags(write=False)  # (the type of the segments' read-only coeffs)
+        self._no_coeffs = np.zeros((0, 2))  # (drive_and_walk_leg: no segment, the robot stands)
+        self._no_coeffs.setflags(write=False)
+        wc = cfg.world_config
+        reach = wc.robot_radius + wc.leader_radius  # (World.leader_contact's contact distance)
+        self._contact2 = reach * reach
+        self._candidate_cache: tuple[Geometry, tuple[Any, ...]] | None = None
         self._action_shape = (cfg.action_dim,)
         # (geometry, pristine copy of the world's pymunk scene) shared by the snapshots of one
         # scene (see get_state); not episode state
@@ -544,25 +554,24 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         check and clip all their actions at once. Anything else is undefined behaviour."""
         ext = self._require()
         t0, previous = ext.t, ext.current_segment
-        waypoint, result, stop = self._designate(ext, a)
-        coasting = result.reason == "coasting"  # no candidate existed: nothing was rejected
-        rejected = not (result.accepted or stop or coasting)
-        jump = self._acceleration_jump(previous, result, t0)
+        waypoint, candidate, reason, violations = self._designate(ext, a)
+        accepted = reason in _ACCEPTED
+        rejected = reason == "rejected"  # (a NONE or coasting rejects nothing)
+        jump = self._acceleration_jump(previous, candidate if accepted else None, t0)
         collision_with = self._drive_and_walk(ext, t0)
         distance, visible, lost, lidar = self._sense(ext.t)
         rewards = self._reward_terms(distance, rejected, jump, collision_with != "", lost)
         self._err_sum += abs(distance - self.config.follow_distance)
         self._n_steps += 1
-        failed = result.evaluation if rejected else None
         self._last_step = LastStep(
             action=np.array(a),
             waypoint=np.array(waypoint),
-            accepted=result.accepted,
+            accepted=accepted,
             rejected=rejected,
-            failed_checks=tuple(failed.violations) if failed is not None else (),
-            rejected_segment=failed.segment if failed is not None else None,
-            voluntary_stop=stop,
-            coasting=coasting,
+            failed_checks=violations if rejected else (),
+            rejected_segment=candidate if rejected else None,
+            voluntary_stop=reason == "none",
+            coasting=reason == "coasting",
             collision_with=collision_with,
             distance_to_leader=distance,
             leader_visible=visible,
@@ -818,30 +827,88 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     # -- the stages of a step ------------------------------------------------------------------
     def _designate(
         self, ext: TrajectoryExtender, a: list[float]
-    ) -> tuple[tuple[float, float], ExtensionResult, bool]:
-        """Algorithm 1's decision for the clipped action ``a``: ``(waypoint, result, stop)``.
+    ) -> tuple[tuple[float, float], PolySegment | None, str, tuple[str, ...]]:
+        """Algorithm 1's decision for the clipped action ``a``: ``(waypoint, candidate, reason,
+        violations)``, ``reason`` that of :meth:`TrajectoryExtender.extend`.
 
-        ``stop``: the action is a NONE (``stop_action`` and ``a[2] > 0``); its waypoint is the
-        anchor. Otherwise the waypoint is ``anchor + R(heading) · S · a[:2]``.
+        A NONE (``stop_action`` and ``a[2] > 0``) designates the anchor and stops (reason
+        ``"none"``). Otherwise the waypoint is ``anchor + R(heading) · S · a[:2]`` and its
+        candidate is solved, checked and swept in one compiled call
+        (:func:`~trajext_gym.envs._kernels.evaluate_candidate`: the extender's
+        ``evaluate`` with the collision validator, the same floats), then the extender applies
+        the decision (``TrajectoryExtender._apply``); while coasting there is no candidate.
+        ``violations`` names what a rejected candidate failed.
         """
         if self.config.stop_action and a[2] > 0.0:
-            return ext.stop_point, ext.extend(None), True
+            waypoint = ext.stop_point
+            return waypoint, None, ext._apply(None, accepted=False), ()
         waypoint = self._waypoint_xy(a[0], a[1])
-        return waypoint, ext.extend(waypoint), False
+        current = ext.current_segment
+        if ext.state is ExtenderState.EXECUTE:
+            assert current is not None
+            restart, prev, t0 = False, current.coeffs, current.t0 + self.solver.dt
+        elif ext.at_rest:
+            restart, prev, t0 = True, self._no_prev, ext.t
+        else:
+            return waypoint, None, ext._apply(None, accepted=False, coasting=True), ()
+        wx, wy = waypoint
+        out = np.empty((self.config.n + 1, 2))
+        verdict = OVERFLOW
+        if math.isfinite(wx) and math.isfinite(wy):
+            rx, ry = ext.stop_point
+            args = self._candidate_args()
+            verdict = evaluate_candidate(restart, prev, rx, ry, wx, wy, t0, out, *args)
+        if verdict == OVERFLOW:  # the extender's own path raises the ValueError naming it
+            ext.extend(waypoint)
+            raise AssertionError(f"the extender accepted waypoint {waypoint} (unreachable)")
+        candidate = PolySegment._trusted(t0, self.solver.duration, out)
+        accepted = verdict == 0
+        reason = ext._apply(candidate, accepted)
+        if accepted:
+            return waypoint, candidate, reason, ()
+        failed = ("collision",) if verdict == COLLISION else _NAMES_BY_CODE[verdict]
+        return waypoint, candidate, reason, failed
+
+    def _candidate_args(self) -> tuple[Any, ...]:
+        """The constant arguments of :func:`evaluate_candidate` for the current scene (the
+        solver's maps, the restrictions' limits, the obstacle tables), built once per scene."""
+        geom = self.world.geometry
+        cached = self._candidate_cache
+        if cached is not None and cached[0] is geom:
+            return cached[1]
+        solver, wc = self.solver, self.config.world_config
+        args = (
+            solver._Gk,
+            solver._gk,
+            solver._rk_pos,
+            solver._rk_wp,
+            solver.duration,
+            *self.restrictions._kernel_args,
+            bool(self.config.collision_check),
+            *geom._kernel_tables,
+            float(wc.robot_radius),
+            wc.sweep_tolerance,
+            wc.sweep_min_chords,
+            wc.sweep_max_chords,
+            geom.width,
+            geom.height,
+        )
+        self._candidate_cache = (geom, args)
+        return args
 
     def _acceleration_jump(
-        self, previous: PolySegment | None, result: ExtensionResult, t: float
+        self, previous: PolySegment | None, accepted: PolySegment | None, t: float
     ) -> float:
-        """|Δa| [m/s²] at the junction ``t`` of an accepted segment (0 if none was accepted):
-        the new segment's acceleration against what the robot was doing (0 at rest)."""
-        if result.segment is None:
+        """|Δa| [m/s²] at the junction ``t`` of the ``accepted`` segment (0 if None): the new
+        segment's acceleration against what the robot was doing (0 at rest)."""
+        if accepted is None:
             return 0.0
         ox, oy = (
             self._acceleration(previous, t)
             if previous is not None and t < previous.t_end
             else (0.0, 0.0)
         )
-        nx, ny = self._acceleration(result.segment, t)
+        nx, ny = self._acceleration(accepted, t)
         return math.hypot(nx - ox, ny - oy)
 
     def _drive_and_walk(self, ext: TrajectoryExtender, t0: float) -> str:
@@ -852,9 +919,37 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """
         cfg, world = self.config, self.world
         t1 = t0 + cfg.dt
-        robot_path, velocity = self._drive(ext, world.leader_times(cfg.dt), t1)
-        _, leader_path = world.step_leader(cfg.dt, self.np_random, robot_path=robot_path)
-        collision_with = "leader" if world.leader_contact(robot_path, leader_path) else ""
+        rng = self.np_random
+        leader = world.leader
+        leg = leader._leg_ahead(cfg.dt, rng)
+        if leg is not None:  # the common case: one compiled call, see drive_and_walk_leg
+            seg = ext.current_segment
+            hx, hy = ext.stop_point
+            t_prev = leader.time
+            robot_path, velocity, leader_path, k0, contact = drive_and_walk_leg(
+                self._no_coeffs if seg is None else seg.coeffs,
+                0.0 if seg is None else seg.t0,
+                0.0 if seg is None else seg.t_end,
+                hx,
+                hy,
+                t_prev,
+                leader._sub,
+                leader._substeps(cfg.dt),
+                t1,
+                *leg,
+                leader._reach2,
+                self._contact2,
+            )
+            if k0 == -1:
+                world._leader_walked(rng, t_prev, leader_path)
+            else:  # the leader yields: the general advance (it walks the same leg again)
+                leg = None
+        else:
+            robot_path, velocity = self._drive(ext, world.leader_times(cfg.dt), t1)
+        if leg is None:
+            _, leader_path = world.step_leader(cfg.dt, rng, robot_path=robot_path)
+            contact = world.leader_contact(robot_path, leader_path)
+        collision_with = "leader" if contact else ""
         end = robot_path[-1]
         if not cfg.collision_check:  # the driven path is not swept in advance: sweep it now
             hit = self._sweep_driven(t0, t1)

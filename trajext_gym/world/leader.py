@@ -477,6 +477,9 @@ class Leader:
             )
         if k0 == -2:  # the kernel checked the robot path first: nothing changed
             raise ValueError("robot_path must be finite")
+        if k0 == -1 and one_leg:
+            self._walked_leg(rng, t_prev, positions)
+            return times, positions
         if rng is not None:
             self._rng = rng
         self._window_start = t_prev
@@ -484,14 +487,6 @@ class Leader:
         if k0 >= 0:  # a planned substep comes within yield reach: walk them one by one
             self._yield_walk(positions, times, robot, t_prev, t_new, k0)
         else:
-            if one_leg:
-                self._history.append(positions)
-                self.position = positions[-1].copy()
-                if self._yielding:  # moving again: the velocity was zeroed while waiting
-                    self._yielding = False
-                    self.velocity = np.array(self._legs_v[i])
-                self._waited = 0.0
-                return times, positions
             self._yielding = False
             self._waited = 0.0
         self._history.append(positions)
@@ -499,6 +494,53 @@ class Leader:
         if self._yielding:
             self.velocity = np.zeros(2)
         return times, positions
+
+    # -- the common advance, for a caller that walks the leg itself ------------------------------
+    def _leg_ahead(
+        self, duration: float, rng: np.random.Generator | None
+    ) -> tuple[float, float, float, float, float] | None:
+        """The current leg ``(t0, px, py, vx, vy)`` when an :meth:`advance` of ``duration``
+        would stay on it with no leg to plan (the legs that ended are pruned first, as
+        :meth:`advance` does); None when the advance needs :meth:`advance` itself.
+
+        With the leg, a caller (the environment's compiled step) walks it as
+        :func:`~trajext_gym.world._leader_kernels.walk_leg` does and, if no substep came
+        within yield reach of the robot, ends the advance with :meth:`_walked_leg`;
+        otherwise it calls :meth:`advance`, which finds the same leg and yields.
+        """
+        n = self._substeps(duration)
+        if self._rng is None:
+            raise ValueError("Leader.advance called before reset")
+        t_prev = self.time
+        t_new = t_prev + n * self._sub
+        if self._end_t < t_new:
+            return None
+        if self._legs_t1[0] < t_prev:
+            if rng is not None:
+                self._rng = rng
+            self._prune(t_prev)
+        i = self._cur
+        t0 = self._legs_t0[i]
+        if not (self._legs_t1[i] > t_new and t0 <= t_prev):
+            return None
+        (px, py), (vx, vy) = self._legs_p0[i], self._legs_v[i]
+        return t0, px, py, vx, vy
+
+    def _walked_leg(
+        self, rng: np.random.Generator | None, t_prev: float, positions: FloatArray
+    ) -> None:
+        """End an advance from ``t_prev`` that walked the current leg to ``positions (n, 2)``
+        (a fresh array) without coming within yield reach: the clock moves ``n`` substeps on."""
+        if rng is not None:
+            self._rng = rng
+        self._window_start = t_prev
+        self.time = t_prev + positions.shape[0] * self._sub
+        self._history.append(positions)
+        self.position = positions[-1].copy()
+        if self._yielding:  # moving again: the velocity was zeroed while waiting
+            self._yielding = False
+            self.velocity = np.array(self._legs_v[self._cur])
+        self._waited = 0.0
 
     # -- yielding ------------------------------------------------------------------------------
     def _yield_walk(

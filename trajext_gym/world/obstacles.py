@@ -511,6 +511,12 @@ class Geometry:
         )
         return out
 
+    @property
+    def _kernel_tables(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(obs, edges, discs)``: the tables the kernels read, for library code that calls
+        a kernel of :mod:`trajext_gym.world._kernels` from another compiled function."""
+        return self._obs, self._edges, self._discs
+
     def segment_clear(self, ax: float, ay: float, bx: float, by: float) -> bool:
         """True if the segment ``(ax, ay) -> (bx, by)`` [m] enters no obstacle and does not start
         inside one (touching blocks; the arena is ignored)."""

@@ -348,6 +348,14 @@ class World:
         self._dirty = True
         return out
 
+    def _leader_walked(
+        self, rng: np.random.Generator | None, t_prev: float, positions: FloatArray
+    ) -> None:
+        """:meth:`step_leader` for a caller that walked the leader's current leg itself
+        (:meth:`Leader._leg_ahead`, then :meth:`Leader._walked_leg`)."""
+        self.leader._walked_leg(rng, t_prev, positions)
+        self._dirty = True
+
     def resample_leader(
         self,
         position: ArrayLike,

@@ -1,0 +1,154 @@
+"""Compiled kernels of the environment's step that join the core's and the world's kernels.
+
+:func:`evaluate_candidate` is one decision's test of a designated waypoint, the work of
+``TrajectoryExtender.evaluate`` with the env's collision validator, in one call: the solver's
+affine map (:func:`~trajext_gym.core.solver._affine_next` from the current segment, or
+:func:`~trajext_gym.core.solver._affine_restart` from rest), the restrictions check
+(:func:`~trajext_gym.core._check_kernel.check_one` on the whole candidate) and, if it passes,
+the world's collision sweep (:func:`~trajext_gym.world._kernels.sweep` over the candidate's
+whole span). The same kernels on the same floats in the same order, so the verdicts are those
+of the object path bit for bit (``tests/envs/test_env_golden.py`` and the what-if tests check
+it); what it saves is the Python between them (checked public layers and per-step records).
+
+:func:`drive_and_walk_leg` is the common case of a step's motion: the robot's positions on its
+committed segment at the leader's substep times (:func:`~trajext_gym.core.polynomial.held_path`'s
+kernel), the leader's walk on its current leg with the yield pre-test
+(:func:`~trajext_gym.world._leader_kernels.walk_leg`) and, when the leader did not come within
+yield reach, the contact test (:func:`~trajext_gym.world._leader_kernels.min_dist2_at_most`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from trajext_gym._jit import njit
+from trajext_gym.core._check_kernel import check_one
+from trajext_gym.core.polynomial import _held_path_kernel
+from trajext_gym.core.restrictions import LIMIT_NAMES
+from trajext_gym.core.solver import _affine_next, _affine_restart
+from trajext_gym.world._kernels import sweep
+from trajext_gym.world._leader_kernels import _fill_times, min_dist2_at_most, walk_leg
+
+__all__ = ["COLLISION", "OVERFLOW", "drive_and_walk_leg", "evaluate_candidate"]
+
+#: verdict bit of a candidate that meets the limits but whose sweep meets an obstacle or a wall
+COLLISION = 1 << len(LIMIT_NAMES)
+#: verdict of a next segment whose coefficients are not finite (the object path raises then)
+OVERFLOW = -1
+
+FloatArray = NDArray[np.float64]
+
+
+@njit
+def evaluate_candidate(
+    restart: bool,
+    prev: FloatArray,
+    rest_x: float,
+    rest_y: float,
+    wx: float,
+    wy: float,
+    t0: float,
+    out: FloatArray,
+    big_g: FloatArray,
+    g: FloatArray,
+    r_pos: FloatArray,
+    r_wp: FloatArray,
+    duration: float,
+    samples: int,
+    vc2: float,
+    v_max: float,
+    c_max: float,
+    w_max: float,
+    a_max: float,
+    collision_check: bool,
+    obs: FloatArray,
+    edges: FloatArray,
+    discs: FloatArray,
+    radius: float,
+    tol: float,
+    n_min: int,
+    n_max: int,
+    width: float,
+    height: float,
+) -> int:
+    """Fill ``out (n+1, 2)`` with the candidate for waypoint ``(wx, wy)`` and return its verdict.
+
+    The candidate starts at ``t0`` and lasts ``duration``: the next segment after ``prev``
+    (``restart`` False) or the restart from rest at ``(rest_x, rest_y)`` (``restart`` True).
+    Verdict: :data:`OVERFLOW` if the next segment's coefficients are not finite, else the
+    restriction violation bits (bit ``i``: ``LIMIT_NAMES[i]``), or :data:`COLLISION` when the
+    limits hold but ``collision_check`` is on and the robot's sweep over ``[t0, t0 + duration]``
+    meets something; 0 = accepted.
+    """
+    if restart:
+        _affine_restart(r_pos, r_wp, rest_x, rest_y, wx, wy, out)
+    elif not _affine_next(big_g, g, prev, wx, wy, out):
+        return OVERFLOW
+    code = check_one(out, 0.0, duration, samples, vc2, v_max, c_max, w_max, a_max)[5]
+    if code != 0 or not collision_check:
+        return code
+    t_clear = sweep(
+        obs,
+        edges,
+        discs,
+        out.reshape((1, out.shape[0], 2)),
+        0.0,
+        (t0 + duration) - t0,
+        radius,
+        tol,
+        n_min,
+        n_max,
+        width,
+        height,
+    )[0]
+    return COLLISION if t_clear[0] != math.inf else 0
+
+
+@njit
+def drive_and_walk_leg(
+    coeffs: FloatArray,
+    seg_t0: float,
+    seg_t_end: float,
+    hold_x: float,
+    hold_y: float,
+    t_prev: float,
+    sub: float,
+    n: int,
+    t_velocity: float,
+    leg_t0: float,
+    px: float,
+    py: float,
+    vx: float,
+    vy: float,
+    reach2: float,
+    contact2: float,
+) -> tuple[FloatArray, FloatArray, FloatArray, int, bool]:
+    """``(robot (n, 2), velocity (2,), leader (n, 2), k0, contact)`` of ``n`` substeps from
+    ``t_prev`` (times ``sub * (j + 1) + t_prev``, the last exactly ``t_prev + n * sub``).
+
+    The robot drives ``coeffs`` (from ``seg_t0``, held at its end after ``seg_t_end``; no rows:
+    it stands at ``(hold_x, hold_y)``), its velocity taken at ``t_velocity``. The leader walks
+    the leg from ``(px, py)`` at ``leg_t0`` with velocity ``(vx, vy)``; ``k0`` is the first
+    substep within ``reach2`` (squared yield reach) of the robot, -1 if none (then ``contact``:
+    some substep's squared centre distance is <= ``contact2``; else the leader must yield and
+    ``contact`` is not computed).
+    """
+    times = np.empty(n)
+    _fill_times(t_prev, sub, times)
+    robot = np.empty((n, 2))
+    vel = np.zeros(2)
+    if coeffs.shape[0] == 0:
+        for k in range(n):
+            robot[k, 0] = hold_x
+            robot[k, 1] = hold_y
+    else:
+        _held_path_kernel(coeffs, seg_t0, seg_t_end, times, t_velocity, robot, vel)
+    leader = np.empty((n, 2))
+    k0 = walk_leg(leg_t0, px, py, vx, vy, t_prev, sub, robot, reach2, times, leader)
+    contact = False
+    if k0 == -1:
+        contact = min_dist2_at_most(robot, leader, contact2)
+    return robot, vel, leader, k0, contact
