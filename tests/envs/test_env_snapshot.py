@@ -180,7 +180,8 @@ def test_snapshot_covers_every_episode_attribute() -> None:
     env = _raw("TrajExt/LeaderFollow-v0", 0)
     static = {
         "_action_shape",
-        "_candidate_cache",  # keyed by the scene's geometry object: rebuilt for another scene
+        "_scene_cache",  # keyed by the scene's geometry object: rebuilt for another scene
+        "_codec_tables",
         "_contact2",
         "_no_coeffs",
         "_no_prev",

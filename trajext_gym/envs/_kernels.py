@@ -15,6 +15,11 @@ committed segment at the leader's substep times (:func:`~trajext_gym.core.polyno
 kernel), the leader's walk on its current leg with the yield pre-test
 (:func:`~trajext_gym.world._leader_kernels.walk_leg`) and, when the leader did not come within
 yield reach, the contact test (:func:`~trajext_gym.world._leader_kernels.min_dist2_at_most`).
+
+:func:`sense_and_encode` is what the robot senses at the end of a step and the observation it
+gets: the line of sight to the leader (:func:`~trajext_gym.world._kernels.segment_clear`), the
+lidar (:func:`~trajext_gym.world._kernels.lidar`) and the encoding
+(:func:`~trajext_gym.envs.observation._encode_kernel`, as ``ObservationCodec.encode`` calls it).
 """
 
 from __future__ import annotations
@@ -29,10 +34,11 @@ from trajext_gym.core._check_kernel import check_one
 from trajext_gym.core.polynomial import _held_path_kernel
 from trajext_gym.core.restrictions import LIMIT_NAMES
 from trajext_gym.core.solver import _affine_next, _affine_restart
-from trajext_gym.world._kernels import sweep
+from trajext_gym.envs.observation import _encode_kernel
+from trajext_gym.world._kernels import lidar, segment_clear, sweep
 from trajext_gym.world._leader_kernels import _fill_times, min_dist2_at_most, walk_leg
 
-__all__ = ["COLLISION", "OVERFLOW", "drive_and_walk_leg", "evaluate_candidate"]
+__all__ = ["COLLISION", "OVERFLOW", "drive_and_walk_leg", "evaluate_candidate", "sense_and_encode"]
 
 #: verdict bit of a candidate that meets the limits but whose sweep meets an obstacle or a wall
 COLLISION = 1 << len(LIMIT_NAMES)
@@ -152,3 +158,82 @@ def drive_and_walk_leg(
     if k0 == -1:
         contact = min_dist2_at_most(robot, leader, contact2)
     return robot, vel, leader, k0, contact
+
+
+@njit
+def sense_and_encode(
+    px: float,
+    py: float,
+    lx: float,
+    ly: float,
+    lvx: float,
+    lvy: float,
+    in_range: bool,
+    c: float,
+    s: float,
+    obs: FloatArray,
+    edges: FloatArray,
+    discs: FloatArray,
+    units: FloatArray,
+    length: float,
+    width: float,
+    height: float,
+    o: NDArray[np.float32],
+    start: NDArray[np.intp],
+    scale: FloatArray,
+    bounds: FloatArray,
+    vx: float,
+    vy: float,
+    ax: float,
+    ay: float,
+    seen_x: float,
+    seen_y: float,
+    seen_vx: float,
+    seen_vy: float,
+    seen_age: float,
+    stopped: float,
+    time_to_stop: float,
+    prev_rejected: float,
+    prev_action: FloatArray,
+    waypoints: FloatArray,
+) -> tuple[bool, FloatArray]:
+    """``(visible, lidar ranges)`` of the robot at ``(px, py)`` heading ``(c, s)`` (cosine,
+    sine), and its observation into ``o`` (float32).
+
+    The leader at ``(lx, ly)`` with velocity ``(lvx, lvy)`` is visible when ``in_range`` (its
+    distance is within the sight range) and the segment to it is clear. The observation then
+    holds the leader as seen now (age 0), else as last seen (``seen_*``, ``seen_age`` s ago);
+    ``(vx, vy)`` is the robot's velocity, ``(ax, ay)`` the anchor, both world frame; the flags
+    and ``time_to_stop`` as ``ObservationCodec.encode`` takes them.
+    """
+    visible = in_range and segment_clear(obs, edges, discs, px, py, lx, ly)
+    ranges = lidar(obs, edges, discs, px, py, c, s, units, length, width, height)
+    if visible:
+        sx, sy, svx, svy, age = lx, ly, lvx, lvy, 0.0
+    else:
+        sx, sy, svx, svy, age = seen_x, seen_y, seen_vx, seen_vy, seen_age
+    _encode_kernel(
+        o,
+        start,
+        scale,
+        bounds,
+        c,
+        s,
+        vx,
+        vy,
+        ax - px,
+        ay - py,
+        sx - px,
+        sy - py,
+        svx,
+        svy,
+        1.0 if visible else 0.0,
+        age,
+        stopped,
+        time_to_stop,
+        prev_rejected,
+        ranges,
+        prev_action,
+        waypoints,
+    )
+    return visible, ranges

@@ -23,7 +23,13 @@ from trajext_gym.core.extender import (
 from trajext_gym.core.polynomial import PolySegment, held_path
 from trajext_gym.core.restrictions import _NAMES_BY_CODE, LIMIT_NAMES, CheckResult, Restrictions
 from trajext_gym.core.solver import ExtensionSolver
-from trajext_gym.envs._kernels import COLLISION, OVERFLOW, drive_and_walk_leg, evaluate_candidate
+from trajext_gym.envs._kernels import (
+    COLLISION,
+    OVERFLOW,
+    drive_and_walk_leg,
+    evaluate_candidate,
+    sense_and_encode,
+)
 from trajext_gym.envs.config import LeaderFollowConfig
 from trajext_gym.envs.observation import ObservationCodec
 from trajext_gym.envs.render import Renderer
@@ -481,7 +487,9 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         wc = cfg.world_config
         reach = wc.robot_radius + wc.leader_radius  # (World.leader_contact's contact distance)
         self._contact2 = reach * reach
-        self._candidate_cache: tuple[Geometry, tuple[Any, ...]] | None = None
+        self._scene_cache: tuple[Geometry, tuple[tuple[Any, ...], tuple[Any, ...]]] | None = None
+        codec = self.codec  # (its encoding kernel's tables, for sense_and_encode)
+        self._codec_tables = (codec._start, codec._scale, codec._bounds)
         self._action_shape = (cfg.action_dim,)
         # (geometry, pristine copy of the world's pymunk scene) shared by the snapshots of one
         # scene (see get_state); not episode state
@@ -559,12 +567,13 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         rejected = reason == "rejected"  # (a NONE or coasting rejects nothing)
         jump = self._acceleration_jump(previous, candidate if accepted else None, t0)
         collision_with = self._drive_and_walk(ext, t0)
-        distance, visible, lost, lidar = self._sense(ext.t)
+        action = np.array(a)
+        obs, distance, visible, lost, lidar = self._sense(ext, action, rejected)
         rewards = self._reward_terms(distance, rejected, jump, collision_with != "", lost)
         self._err_sum += abs(distance - self.config.follow_distance)
         self._n_steps += 1
         self._last_step = LastStep(
-            action=np.array(a),
+            action=action,
             waypoint=np.array(waypoint),
             accepted=accepted,
             rejected=rejected,
@@ -580,13 +589,7 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             lidar=lidar,
             rewards=rewards,
         )
-        return (
-            self._observe(),
-            sum(rewards.values()),
-            self._last_step.terminated,
-            False,
-            self._info(),
-        )
+        return obs, sum(rewards.values()), self._last_step.terminated, False, self._info()
 
     def render(self) -> NDArray[np.uint8] | None:
         """``rgb_array``: an ``(H, W, 3)`` uint8 frame of fixed shape; ``human``: a pygame window."""
@@ -856,7 +859,7 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         verdict = OVERFLOW
         if math.isfinite(wx) and math.isfinite(wy):
             rx, ry = ext.stop_point
-            args = self._candidate_args()
+            args = self._scene_args()[0]
             verdict = evaluate_candidate(restart, prev, rx, ry, wx, wy, t0, out, *args)
         if verdict == OVERFLOW:  # the extender's own path raises the ValueError naming it
             ext.extend(waypoint)
@@ -869,15 +872,18 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         failed = ("collision",) if verdict == COLLISION else _NAMES_BY_CODE[verdict]
         return waypoint, candidate, reason, failed
 
-    def _candidate_args(self) -> tuple[Any, ...]:
-        """The constant arguments of :func:`evaluate_candidate` for the current scene (the
-        solver's maps, the restrictions' limits, the obstacle tables), built once per scene."""
-        geom = self.world.geometry
-        cached = self._candidate_cache
+    def _scene_args(self) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
+        """The constant arguments of :func:`evaluate_candidate` (the solver's maps, the
+        restrictions' limits, the obstacle tables, the sweep's settings) and of
+        :func:`sense_and_encode` (the obstacle tables, the lidar's rays) for the current scene,
+        built once per scene."""
+        world = self.world
+        geom = world.geometry
+        cached = self._scene_cache
         if cached is not None and cached[0] is geom:
             return cached[1]
         solver, wc = self.solver, self.config.world_config
-        args = (
+        candidate = (
             solver._Gk,
             solver._gk,
             solver._rk_pos,
@@ -893,8 +899,15 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             geom.width,
             geom.height,
         )
-        self._candidate_cache = (geom, args)
-        return args
+        sense = (
+            *geom._kernel_tables,
+            world._ray_units,
+            wc.lidar_range,
+            geom.width,
+            geom.height,
+        )
+        self._scene_cache = (geom, (candidate, sense))
+        return candidate, sense
 
     def _acceleration_jump(
         self, previous: PolySegment | None, accepted: PolySegment | None, t: float
@@ -955,29 +968,82 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             hit = self._sweep_driven(t0, t1)
             if hit is not None:
                 collision_with, end = hit.what, hit.point
-        world.set_robot(end)
+        world._put_robot(end)  # (a point of the driven path: finite float64)
         self._pos, self._vel = end.copy(), velocity
         vx, vy = velocity.tolist()
         if math.hypot(vx, vy) > _HEADING_SPEED:
             self._heading = math.atan2(vy, vx)
         return collision_with
 
-    def _sense(self, t: float) -> tuple[float, bool, bool, FloatArray]:
-        """What the robot senses at time ``t``: ``(distance to the leader [m], leader visible,
-        leader lost, lidar ranges [m])``; remembers where (and when) the leader was last seen."""
-        cfg, world = self.config, self.world
-        leader = world.leader
-        lp = leader.position
+    def _sense(
+        self, ext: TrajectoryExtender, action: FloatArray, rejected: bool
+    ) -> tuple[NDArray[np.float32], float, bool, bool, FloatArray]:
+        """What the robot senses at the decision time and the observation it gets:
+        ``(observation, distance to the leader [m], leader visible, leader lost, lidar ranges
+        [m])``, ``action`` and ``rejected`` being this step's (the observation's previous
+        action); remembers where (and when) the leader was last seen.
+
+        The line of sight, the lidar and the encoding are one compiled call
+        (:func:`~trajext_gym.envs._kernels.sense_and_encode`: the world's queries and the
+        codec's kernel on the floats :meth:`_observe` gives them).
+        """
+        cfg, leader = self.config, self.world.leader
+        t = ext.t
+        lp, lv = leader.position, leader.velocity
         px, py = self._pos.tolist()
         lx, ly = lp.tolist()
+        lvx, lvy = lv.tolist()
         distance = math.hypot(lx - px, ly - py)
-        visible = distance <= cfg.sight_range and world.geometry.segment_clear(px, py, lx, ly)
+        heading = self._heading
+        vx, vy = self._vel.tolist()
+        ax, ay = ext.stop_point
+        sx, sy = self._seen_position.tolist()
+        svx, svy = self._seen_velocity.tolist()
+        start, scale, bounds = self._codec_tables
+        tables, edges, discs, rays, length, width, height = self._scene_args()[1]
+        obs = np.empty(self.codec.size, dtype=np.float32)
+        visible, lidar = sense_and_encode(
+            px,
+            py,
+            lx,
+            ly,
+            lvx,
+            lvy,
+            distance <= cfg.sight_range,
+            math.cos(heading),
+            math.sin(heading),
+            tables,
+            edges,
+            discs,
+            rays,
+            length,
+            width,
+            height,
+            obs,
+            start,
+            scale,
+            bounds,
+            vx,
+            vy,
+            ax,
+            ay,
+            sx,
+            sy,
+            svx,
+            svy,
+            t - self._seen_time,
+            1.0 if ext.state is ExtenderState.STOP else 0.0,
+            max(0.0, ext.stop_time - t),
+            1.0 if rejected else 0.0,
+            action,
+            self._waypoints_ahead(ext, t),
+        )
         if visible:
             self._seen_position = lp.copy()
-            self._seen_velocity = leader.velocity.copy()
+            self._seen_velocity = lv.copy()
             self._seen_time = t
         lost = distance > cfg.lost_distance or (t - self._seen_time) > cfg.lost_time
-        return distance, visible, lost, world._lidar(px, py, self._heading)
+        return obs, distance, visible, lost, lidar
 
     def _reward_terms(
         self, distance: float, rejected: bool, jump: float, collision: bool, lost: bool
@@ -1202,24 +1268,27 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             ay = ay * tau + k * rows[i][1]
         return ax, ay
 
+    def _waypoints_ahead(self, ext: TrajectoryExtender, t: float) -> FloatArray:
+        """The observation's other carried-over waypoints ``(m-2, 2)``: the robot's positions
+        at ``t + dt, ..., t + (m-2) dt`` relative to it (none for ``m = 2``)."""
+        cfg = self.config
+        if cfg.m < 3:
+            return self._no_wps
+        times = t + cfg.dt * np.arange(1, cfg.m - 1, dtype=np.float64)
+        return self._positions(times) - self._pos[None, :]
+
     def _observe(self) -> NDArray[np.float32]:
         """The observation at the current decision time."""
-        ext, cfg, last = self._require(), self.config, self._last_step
+        ext, last = self._require(), self._last_step
         t = ext.t
-        p = self._pos
-        px, py = p.tolist()
+        px, py = self._pos.tolist()
         ax, ay = ext.stop_point
-        if cfg.m >= 3:
-            times = t + cfg.dt * np.arange(1, cfg.m - 1, dtype=np.float64)
-            wps = self._positions(times) - p[None, :]
-        else:
-            wps = self._no_wps
         sx, sy = self._seen_position.tolist()
         return self.codec.encode(
             heading=self._heading,
             velocity=self._vel,
             anchor=(ax - px, ay - py),
-            waypoints=wps,
+            waypoints=self._waypoints_ahead(ext, t),
             leader_position=(sx - px, sy - py),
             leader_velocity=self._seen_velocity,
             leader_visible=last.leader_visible,

@@ -317,7 +317,11 @@ class World:
     # -- moving things ----------------------------------------------------------------------------
     def set_robot(self, position: ArrayLike) -> None:
         """Put the robot at ``position`` [m] (it drives the committed trajectory exactly)."""
-        self._robot_position = _as_point(position, "robot position")
+        self._put_robot(_as_point(position, "robot position"))
+
+    def _put_robot(self, position: FloatArray) -> None:
+        """:meth:`set_robot` for a finite float64 ``(2,)`` array (not copied)."""
+        self._robot_position = position
         self._dirty = True
 
     def leader_times(self, duration: float) -> FloatArray:
