@@ -120,26 +120,27 @@ def drive_and_walk_leg(
     seg_t_end: float,
     hold_x: float,
     hold_y: float,
+    t_velocity: float,
+    contact2: float,
     t_prev: float,
     sub: float,
     n: int,
-    t_velocity: float,
     leg_t0: float,
     px: float,
     py: float,
     vx: float,
     vy: float,
     reach2: float,
-    contact2: float,
 ) -> tuple[FloatArray, FloatArray, FloatArray, int, bool]:
     """``(robot (n, 2), velocity (2,), leader (n, 2), k0, contact)`` of ``n`` substeps from
     ``t_prev`` (times ``sub * (j + 1) + t_prev``, the last exactly ``t_prev + n * sub``).
 
     The robot drives ``coeffs`` (from ``seg_t0``, held at its end after ``seg_t_end``; no rows:
     it stands at ``(hold_x, hold_y)``), its velocity taken at ``t_velocity``. The leader walks
-    the leg from ``(px, py)`` at ``leg_t0`` with velocity ``(vx, vy)``; ``k0`` is the first
-    substep within ``reach2`` (squared yield reach) of the robot, -1 if none (then ``contact``:
-    some substep's squared centre distance is <= ``contact2``; else the leader must yield and
+    the leg from ``(px, py)`` at ``leg_t0`` with velocity ``(vx, vy)`` (the arguments from
+    ``t_prev`` on are those ``Leader._leg_ahead`` returns); ``k0`` is the first substep within
+    ``reach2`` (squared yield reach) of the robot, -1 if none (then ``contact``: some
+    substep's squared centre distance is <= ``contact2``; else the leader must yield and
     ``contact`` is not computed).
     """
     times = np.empty(n)

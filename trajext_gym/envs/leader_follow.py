@@ -544,9 +544,11 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """Designate the next waypoint and simulate Δt (see the class docstring).
 
         The stages, in order: Algorithm 1's decision (:meth:`_designate`), Δt of motion of the
-        robot and the leader (:meth:`_drive_and_walk`), sensing (:meth:`_sense`), the reward
-        terms (:meth:`_reward_terms`); the outcome is recorded in :attr:`last_step`, from which
-        the observation and ``info`` are read.
+        robot and the leader (:meth:`_drive_and_walk`), sensing and the observation
+        (:meth:`_sense`), the reward terms (:meth:`_reward_terms`); the outcome is recorded in
+        :attr:`last_step`, from which ``info`` is read. Each of the first three is one compiled
+        call in the common case (:mod:`trajext_gym.envs._kernels`); when the leader plans new
+        legs, crosses a leg's end or yields, its advance is :meth:`World.step_leader`'s.
         """
         self._require()
         obs, reward, terminated, truncated, info = self._step_clipped(self._clip_values(action))
@@ -938,23 +940,18 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if leg is not None:  # the common case: one compiled call, see drive_and_walk_leg
             seg = ext.current_segment
             hx, hy = ext.stop_point
-            t_prev = leader.time
             robot_path, velocity, leader_path, k0, contact = drive_and_walk_leg(
                 self._no_coeffs if seg is None else seg.coeffs,
                 0.0 if seg is None else seg.t0,
                 0.0 if seg is None else seg.t_end,
                 hx,
                 hy,
-                t_prev,
-                leader._sub,
-                leader._substeps(cfg.dt),
                 t1,
-                *leg,
-                leader._reach2,
                 self._contact2,
+                *leg,
             )
             if k0 == -1:
-                world._leader_walked(rng, t_prev, leader_path)
+                world._leader_walked(rng, leg[0], leader_path)
             else:  # the leader yields: the general advance (it walks the same leg again)
                 leg = None
         else:

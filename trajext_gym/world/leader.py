@@ -498,10 +498,12 @@ class Leader:
     # -- the common advance, for a caller that walks the leg itself ------------------------------
     def _leg_ahead(
         self, duration: float, rng: np.random.Generator | None
-    ) -> tuple[float, float, float, float, float] | None:
-        """The current leg ``(t0, px, py, vx, vy)`` when an :meth:`advance` of ``duration``
-        would stay on it with no leg to plan (the legs that ended are pruned first, as
-        :meth:`advance` does); None when the advance needs :meth:`advance` itself.
+    ) -> tuple[float, float, int, float, float, float, float, float, float] | None:
+        """The walk of an :meth:`advance` of ``duration`` that stays on the current leg with no
+        leg to plan, as ``(t_prev, substep, n, t0, px, py, vx, vy, reach2)`` (the clock, the
+        substeps, the leg's start time, start and velocity, the squared yield reach); None when
+        the advance needs :meth:`advance` itself. The legs that ended are pruned first, as
+        :meth:`advance` does.
 
         With the leg, a caller (the environment's compiled step) walks it as
         :func:`~trajext_gym.world._leader_kernels.walk_leg` does and, if no substep came
@@ -524,7 +526,7 @@ class Leader:
         if not (self._legs_t1[i] > t_new and t0 <= t_prev):
             return None
         (px, py), (vx, vy) = self._legs_p0[i], self._legs_v[i]
-        return t0, px, py, vx, vy
+        return t_prev, self._sub, n, t0, px, py, vx, vy, self._reach2
 
     def _walked_leg(
         self, rng: np.random.Generator | None, t_prev: float, positions: FloatArray

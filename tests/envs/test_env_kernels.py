@@ -1,0 +1,84 @@
+"""The step's compiled stages (``trajext_gym.envs._kernels``) against the object path they
+replace: the candidate's verdict against ``TrajectoryExtender.evaluate`` with the collision
+validator, and the step's observation against ``_observe`` (``ObservationCodec.encode``)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import trajext_gym  # noqa: F401  (registers the ids)
+from trajext_gym.core.extender import ExtenderState
+from trajext_gym.envs._kernels import COLLISION, evaluate_candidate
+
+CASES = [
+    ("TrajExt/LeaderFollowOpen-v0", {}),
+    ("TrajExt/LeaderFollowCluttered-v0", {}),
+    ("TrajExt/LeaderFollowCluttered-v0", {"collision_check": False}),
+    ("TrajExt/LeaderFollow-v0", {"m": 3, "stop_action": True}),
+]
+
+
+def _verdicts(env: object, rng: np.random.Generator, k: int) -> tuple[int, int]:
+    """Compare ``k`` random waypoints around the anchor; returns (restarts, executes) seen."""
+    base = env.unwrapped  # type: ignore[attr-defined]
+    ext = base.extender
+    if ext.state is ExtenderState.EXECUTE:
+        cur = ext.current_segment
+        restart, prev, t0 = False, cur.coeffs, cur.t0 + base.solver.dt
+    elif ext.at_rest:
+        restart, prev, t0 = True, base._no_prev, ext.t
+    else:
+        return 0, 0  # coasting: no candidate
+    ax, ay = ext.stop_point
+    for w in np.array([ax, ay]) + rng.uniform(-3.0, 3.0, (k, 2)):
+        wx, wy = w.tolist()
+        out = np.empty((base.config.n + 1, 2))
+        verdict = evaluate_candidate(restart, prev, ax, ay, wx, wy, t0, out, *base._scene_args()[0])
+        ev = ext.evaluate((wx, wy))
+        assert ev.segment is not None
+        assert out.tolist() == ev.segment.coeffs.tolist()
+        assert (verdict == 0) == ev.ok
+        if not ev.ok:
+            names = ("collision",) if verdict == COLLISION else ev.check.violations
+            assert tuple(ev.violations) == names
+    return (1, 0) if restart else (0, 1)
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), CASES)
+def test_compiled_candidate_verdicts_are_the_extenders(env_id: str, kwargs: dict) -> None:
+    env = gym.make(env_id, **kwargs)
+    rng = np.random.default_rng(3)
+    seen = np.zeros(2, dtype=int)
+    rejected = 0
+    for ep in range(3):
+        env.reset(seed=40 + ep)
+        for _ in range(40):
+            seen += _verdicts(env, rng, 6)
+            _, _, te, tr, info = env.step(env.action_space.sample())
+            rejected += bool(info["restriction_failed"])
+            if te or tr:
+                break
+    assert seen.min() > 0 and rejected > 0  # restarts and extensions, rejections, all seen
+    env.close()
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), CASES)
+def test_step_observation_is_the_codecs(env_id: str, kwargs: dict) -> None:
+    """The observation ``step`` returns (compiled with the sensing) is, bit for bit, what
+    ``_observe`` encodes from the state the step left."""
+    env = gym.make(env_id, **kwargs)
+    env.action_space.seed(1)
+    visible = 0
+    for ep in range(3):
+        obs, _ = env.reset(seed=60 + ep)
+        assert obs.tobytes() == env.unwrapped._observe().tobytes()
+        for _ in range(60):
+            obs, _, te, tr, info = env.step(env.action_space.sample())
+            assert obs.tobytes() == env.unwrapped._observe().tobytes()
+            visible += bool(info["leader_visible"])
+            if te or tr:
+                break
+    assert visible > 0
+    env.close()
