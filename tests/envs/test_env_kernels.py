@@ -82,3 +82,23 @@ def test_step_observation_is_the_codecs(env_id: str, kwargs: dict) -> None:
                 break
     assert visible > 0
     env.close()
+
+
+def test_an_overflowing_candidate_raises_the_extenders_error_and_changes_nothing() -> None:
+    """The compiled decision hands a non-finite candidate to the extender's own path, which
+    names the problem; the step then leaves the state as it was."""
+    from trajext_gym.core.polynomial import PolySegment
+
+    env = gym.make("TrajExt/LeaderFollow-v0").unwrapped
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.array([0.3, 0.0], dtype=np.float32))
+    ext = env.extender
+    assert ext.state is ExtenderState.EXECUTE
+    cur = ext.current_segment
+    ext._current = PolySegment(cur.t0, cur.duration, np.full_like(cur.coeffs, 1e308))
+    before = (ext.t, ext.state, ext.k, env.world.leader.time, env.robot_position.tolist())
+    with pytest.raises(ValueError, match="overflowed"):
+        env.step(np.array([0.3, 0.0], dtype=np.float32))
+    after = (ext.t, ext.state, ext.k, env.world.leader.time, env.robot_position.tolist())
+    assert after == before
