@@ -128,32 +128,45 @@ def calibrate(decisions: int = 200, seed: int = 0) -> None:
 #: The callees ``--breakdown`` times: (module, class, method, label). A callee that no longer
 #: exists (renamed by a refactor) is skipped with a note instead of failing the benchmark.
 BREAKDOWN_TARGETS: tuple[tuple[str, str, str, str], ...] = (
-    ("trajext_gym.core.restrictions", "Restrictions", "check", "Restrictions.check (core)"),
+    # the step's stages (each one compiled call in the common case: trajext_gym/envs/_kernels.py)
     (
-        "trajext_gym.core.solver",
-        "ExtensionSolver",
-        "next_segment",
-        "ExtensionSolver.next_segment (core)",
+        "trajext_gym.envs.leader_follow",
+        "LeaderFollowEnv",
+        "_designate",
+        "decision: designate, solve, check, sweep (envs)",
     ),
     (
-        "trajext_gym.core.solver",
-        "ExtensionSolver",
-        "restart_segment",
-        "ExtensionSolver.restart_segment (core)",
+        "trajext_gym.core.extender",
+        "TrajectoryExtender",
+        "_apply",
+        "decision applied: state change, commit (core)",
     ),
-    ("trajext_gym.world.world", "World", "validator", "World.validator = sweep (world)"),
-    ("trajext_gym.world.world", "World", "lidar", "World.lidar (world)"),
-    ("trajext_gym.world.world", "World", "line_of_sight", "World.line_of_sight (world)"),
-    ("trajext_gym.world.world", "World", "step_leader", "World.step_leader (world)"),
-    ("trajext_gym.world.world", "World", "leader_times", "World.leader_times (world)"),
-    ("trajext_gym.world.world", "World", "leader_contact", "World.leader_contact (world)"),
-    ("trajext_gym.world.world", "World", "set_robot", "World.set_robot (world)"),
     (
-        "trajext_gym.envs.observation",
-        "ObservationCodec",
-        "encode",
-        "ObservationCodec.encode (envs)",
+        "trajext_gym.envs.leader_follow",
+        "LeaderFollowEnv",
+        "_acceleration_jump",
+        "acceleration jump (envs)",
     ),
+    (
+        "trajext_gym.envs.leader_follow",
+        "LeaderFollowEnv",
+        "_drive_and_walk",
+        "motion: robot path, leader's common walk, contact (envs)",
+    ),
+    (
+        "trajext_gym.world.world",
+        "World",
+        "step_leader",
+        "leader's general advance: planning, leg ends, yielding (world)",
+    ),
+    (
+        "trajext_gym.envs.leader_follow",
+        "LeaderFollowEnv",
+        "_sense",
+        "sensing and the observation (envs)",
+    ),
+    ("trajext_gym.envs.leader_follow", "LeaderFollowEnv", "_reward_terms", "reward terms (envs)"),
+    ("trajext_gym.envs.leader_follow", "LeaderFollowEnv", "_info", "info (envs)"),
 )
 _ENV_LABEL = "env layer: LeaderFollowEnv.step outside the rows above"
 _WRAP_LABEL = "gymnasium wrappers (TimeLimit, OrderEnforcing, PassiveEnvChecker) + loop"
