@@ -1,6 +1,6 @@
 """Golden episodes: the env's transitions, bit for bit, against digests recorded from the code
-of 2026-12-20 (commit 407ffbd), so that a rewrite of the step (compiled stages, array state)
-can show it changed nothing.
+of 2026-12-20 before the step's stages were compiled (commit 62a8118), so that a rewrite of the
+step (compiled stages, array state) can show it changed nothing.
 
 Each case plays whole episodes of one id and config under one designator and hashes, step by
 step, the observation, the reward (float64), ``terminated``/``truncated`` and the info entries
@@ -78,8 +78,10 @@ _INFO_KEYS = (
 
 
 def _feed(h: Any, value: Any) -> None:
+    """Hash ``value`` with its type (a bool that became ``numpy.bool_`` changes the digest)."""
+    h.update(type(value).__name__.encode())
     if isinstance(value, np.ndarray):
-        h.update(value.dtype.str.encode())
+        h.update(value.dtype.str.encode() + str(value.shape).encode())
         h.update(np.ascontiguousarray(value).tobytes())
     elif isinstance(value, (bool, np.bool_)):
         h.update(b"T" if value else b"F")
