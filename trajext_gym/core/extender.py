@@ -24,6 +24,7 @@ from trajext_gym.core.solver import (
 from trajext_gym.core.solver import _as_xy as _waypoint_xy  # (2,) -> two finite floats
 
 __all__ = [
+    "ACCEPTED_REASONS",
     "BatchEvaluation",
     "BatchValidator",
     "Designator",
@@ -35,6 +36,9 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+#: the reasons (:attr:`ExtensionResult.reason`) of a decision that committed its candidate
+ACCEPTED_REASONS = frozenset(("extended", "restarted"))
 
 #: Extra acceptance test: names of the failed checks for a candidate segment (empty = ok).
 Validator = Callable[[PolySegment], tuple[str, ...]]
@@ -424,7 +428,7 @@ class TrajectoryExtender:
             reason = self._apply(None, accepted=False, coasting=True)
         else:
             reason = self._apply(evaluation.segment, accepted=evaluation.ok)
-        accepted = evaluation is not None and evaluation.segment is not None and evaluation.ok
+        accepted = reason in ACCEPTED_REASONS
         seg = evaluation.segment if evaluation is not None and accepted else None
         return ExtensionResult(accepted, self._state, seg, evaluation, reason, t, candidates)
 

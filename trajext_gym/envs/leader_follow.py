@@ -16,6 +16,7 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from trajext_gym.core.extender import (
+    ACCEPTED_REASONS,
     BatchEvaluation,
     ExtenderState,
     TrajectoryExtender,
@@ -90,7 +91,6 @@ def violation_names(mask: ArrayLike) -> tuple[str, ...]:
 
 
 _HEADING_SPEED = 1e-3  # m/s: below this the velocity direction is not trusted as the heading
-_ACCEPTED = frozenset(("extended", "restarted"))  # the reasons of an accepted decision
 
 
 class _SweepValidator:
@@ -565,7 +565,7 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         ext = self._require()
         t0, previous = ext.t, ext.current_segment
         waypoint, candidate, reason, violations = self._designate(ext, a)
-        accepted = reason in _ACCEPTED
+        accepted = reason in ACCEPTED_REASONS
         rejected = reason == "rejected"  # (a NONE or coasting rejects nothing)
         jump = self._acceleration_jump(previous, candidate if accepted else None, t0)
         collision_with = self._drive_and_walk(ext, t0)
