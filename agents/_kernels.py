@@ -6,7 +6,9 @@ per row the pursuit target (:func:`pursuit_target`), its step clipped to the rea
 :func:`avoid_scan`: lidar ranges to points, the anchor's own clearance, then the candidate
 directions at step scales 1.0, 0.6, 0.3 for the first whose segment from the anchor keeps the
 needed distance to every point). The single-observation methods call the same kernels with one
-row, so a batch's row i is the single decision bit for bit.
+row, so a batch's row i is the single decision bit for bit. :func:`pursuit_actions` is
+``PursuitDesignator.act`` / ``act_batch`` in one call: the observation's decoding, the same
+rows and the waypoint's action.
 
 The kernels perform the same IEEE operations in the same order as the numpy formulation they
 replaced (``np.linalg.norm`` of a 2-vector as ``sqrt(x² + y²)``, a 2-vector dot product as
@@ -27,7 +29,7 @@ from numpy.typing import NDArray
 
 from trajext_gym._jit import njit
 
-__all__ = ["avoid", "avoid_scan", "pursuit_rows", "pursuit_target", "shape_step"]
+__all__ = ["avoid", "avoid_scan", "pursuit_actions", "pursuit_rows", "pursuit_target", "shape_step"]
 
 _SCALES = (1.0, 0.6, 0.3)
 
@@ -260,6 +262,40 @@ def avoid(
 
 
 @njit
+def _pursuit_row(
+    stages: int,
+    ax: float,
+    ay: float,
+    vx: float,
+    vy: float,
+    lx: float,
+    ly: float,
+    lvx: float,
+    lvy: float,
+    age: float,
+    ranges: NDArray[np.float64],
+    tx: float,
+    ty: float,
+    tp: NDArray[np.float64],
+    sp: NDArray[np.float64],
+    ray_dirs: NDArray[np.float64],
+    hit_range: float,
+    offsets: NDArray[np.float64],
+    clearance: float,
+) -> tuple[float, float]:
+    """Pursuit's ``stages`` (see :func:`pursuit_rows`) for one decoded observation; ``(tx,
+    ty)`` is the given target of stages 1 and 2."""
+    wx, wy = tx, ty
+    if stages == 0 or stages == 3:
+        wx, wy = pursuit_target(ax, ay, lx, ly, lvx, lvy, age, tp[0], tp[1], tp[2], tp[3])
+    if stages == 1 or stages == 3:
+        wx, wy = shape_step(ax, ay, vx, vy, wx, wy, sp[0], sp[1], sp[2], sp[3], sp[4], sp[5])
+    if stages == 2 or stages == 3:
+        wx, wy = avoid(ranges, ray_dirs, hit_range, ax, ay, wx, wy, offsets, clearance)
+    return wx, wy
+
+
+@njit
 def pursuit_rows(
     stages: int,
     anchors: NDArray[np.float64],
@@ -287,35 +323,114 @@ def pursuit_rows(
     """
     n = anchors.shape[0]
     out = np.empty((n, 2))
-    tp = target_params
-    sp = step_params
+    given = stages == 1 or stages == 2
     for i in range(n):
-        ax = anchors[i, 0]
-        ay = anchors[i, 1]
-        if stages == 0 or stages == 3:
-            wx, wy = pursuit_target(
-                ax,
-                ay,
-                leader_positions[i, 0],
-                leader_positions[i, 1],
-                leader_velocities[i, 0],
-                leader_velocities[i, 1],
-                leader_ages[i],
-                tp[0],
-                tp[1],
-                tp[2],
-                tp[3],
-            )
-        else:
-            wx = targets[i, 0]
-            wy = targets[i, 1]
-        if stages == 1 or stages == 3:
-            wx, wy = shape_step(
-                ax, ay, velocities[i, 0], velocities[i, 1], wx, wy,
-                sp[0], sp[1], sp[2], sp[3], sp[4], sp[5],
-            )  # fmt: skip
-        if stages == 2 or stages == 3:
-            wx, wy = avoid(ranges[i], ray_dirs, hit_range, ax, ay, wx, wy, offsets, clearance)
-        out[i, 0] = wx
-        out[i, 1] = wy
+        out[i, 0], out[i, 1] = _pursuit_row(
+            stages,
+            anchors[i, 0],
+            anchors[i, 1],
+            velocities[i, 0],
+            velocities[i, 1],
+            leader_positions[i, 0],
+            leader_positions[i, 1],
+            leader_velocities[i, 0],
+            leader_velocities[i, 1],
+            leader_ages[i],
+            ranges[i],
+            targets[i, 0] if given else 0.0,
+            targets[i, 1] if given else 0.0,
+            target_params,
+            step_params,
+            ray_dirs,
+            hit_range,
+            offsets,
+            clearance,
+        )
     return out
+
+
+@njit
+def pursuit_actions(
+    obs: NDArray[np.floating],
+    scale: NDArray[np.float64],
+    cols: NDArray[np.intp],
+    target_params: NDArray[np.float64],
+    step_params: NDArray[np.float64],
+    ray_dirs: NDArray[np.float64],
+    hit_range: float,
+    offsets: NDArray[np.float64],
+    clearance: float,
+    action_scale: float,
+    stop: float,
+    low: NDArray[np.float32],
+    high: NDArray[np.float32],
+    out: NDArray[np.float32],
+) -> bool:
+    """Pursuit's actions for raw observations ``obs (N, obs_dim)`` into ``out (N, dim)``
+    (float32); True if every action lies in ``[low, high]`` (else the caller names the bad row).
+
+    Per row: the observation decoded (each entry times its ``scale``, as
+    ``ObservationCodec.decode``; ``cols`` = the first column of the anchor, velocity, leader
+    position, leader velocity, leader age and lidar blocks, then the number of rays), the
+    waypoint of :func:`pursuit_rows`' stage 3, and the action of
+    ``observation.target_to_action``: ``clip((waypoint - anchor) / action_scale, -1, 1)``,
+    plus ``stop`` as a third entry when it is not 0.
+    """
+    n = obs.shape[0]
+    c_a, c_v, c_l, c_lv, c_age, c_lid, rays = (
+        cols[0],
+        cols[1],
+        cols[2],
+        cols[3],
+        cols[4],
+        cols[5],
+        cols[6],
+    )
+    ranges = np.empty(rays)
+    ok = True
+    dim = out.shape[1]
+    for i in range(n):
+        row = obs[i]
+        for j in range(rays):
+            ranges[j] = np.float64(row[c_lid + j]) * scale[c_lid + j]
+        ax = np.float64(row[c_a]) * scale[c_a]
+        ay = np.float64(row[c_a + 1]) * scale[c_a + 1]
+        wx, wy = _pursuit_row(
+            3,
+            ax,
+            ay,
+            np.float64(row[c_v]) * scale[c_v],
+            np.float64(row[c_v + 1]) * scale[c_v + 1],
+            np.float64(row[c_l]) * scale[c_l],
+            np.float64(row[c_l + 1]) * scale[c_l + 1],
+            np.float64(row[c_lv]) * scale[c_lv],
+            np.float64(row[c_lv + 1]) * scale[c_lv + 1],
+            np.float64(row[c_age]) * scale[c_age],
+            ranges,
+            0.0,
+            0.0,
+            target_params,
+            step_params,
+            ray_dirs,
+            hit_range,
+            offsets,
+            clearance,
+        )
+        out[i, 0] = _unit_clip((wx - ax) / action_scale)
+        out[i, 1] = _unit_clip((wy - ay) / action_scale)
+        if dim == 3:
+            out[i, 2] = stop
+        for j in range(dim):
+            if not (out[i, j] >= low[j] and out[i, j] <= high[j]):
+                ok = False
+    return ok
+
+
+@njit
+def _unit_clip(v: float) -> float:
+    """``np.clip(v, -1.0, 1.0)`` (NaN stays NaN)."""
+    if v < -1.0:
+        return -1.0
+    if v > 1.0:
+        return 1.0
+    return v

@@ -31,7 +31,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from agents._kernels import pursuit_rows
+from agents._kernels import pursuit_actions, pursuit_rows
 from agents.base import BaseDesignator, register, validate_action, validate_actions
 from trajext_gym.envs import target_to_action
 
@@ -209,6 +209,22 @@ class PursuitDesignator(BaseDesignator):
                 0.1 * c.v_max * c.dt,
             )
         )
+        layout = self.codec.layout
+        self._cols = np.array(
+            [layout[k].start for k in _PURSUIT_INPUTS]
+            + [layout["lidar"].stop - layout["lidar"].start],
+            dtype=np.intp,
+        )
+        self._flag = 0.0 if self._stop is None else -1.0  # (the third entry of a stop_action's)
+        # the kernels' constant arguments after the observation's rows
+        self._pursuit_consts = (
+            self._target_params,
+            self._step_params,
+            self._ray_dirs,
+            self._hit_range,
+            self._offsets,
+            self.clearance,
+        )
 
     # ---- geometry, all in the robot frame [m] ----
     # The stages take one decoded observation (entries ``(k,)``) or a batch (entries
@@ -278,19 +294,16 @@ class PursuitDesignator(BaseDesignator):
             rows["leader_age"][:, 0],
             rows["lidar"],
             targets,
-            self._target_params,
-            self._step_params,
-            self._ray_dirs,
-            self._hit_range,
-            self._offsets,
-            self.clearance,
+            *self._pursuit_consts,
         )
         return out[0] if single else out
 
     def act(self, obs: NDArray[np.floating], env: gym.Env | None = None) -> NDArray[np.float32]:
-        # (act_batch(obs[None])[0] gives the same bits, but its batch checks cost ~8 µs a call)
-        d = self.decode(obs)
-        return validate_action(self._action(d, self.designate(d)), self.action_space)
+        o = np.asarray(obs)
+        if o.shape != (self.codec.size,):
+            self.decode(o)  # (raises the codec's error for a wrong size)
+            raise ValueError(f"observation must have shape ({self.codec.size},), got {o.shape}")
+        return self._actions(o[None])[0]
 
     def act_batch(self, obs: NDArray[np.floating]) -> NDArray[np.float32]:
         """The actions ``(N, action_dim)`` for observations ``(N, obs_dim)``: row i is
@@ -299,8 +312,28 @@ class PursuitDesignator(BaseDesignator):
         o = np.asarray(obs)
         if o.ndim != 2:
             raise ValueError(f"act_batch needs observations of shape (N, obs_dim), got {o.shape}")
-        d = self.decode(o)
-        return validate_actions(self._action(d, self.designate(d)), self.action_space)
+        if o.shape[1] != self.codec.size:
+            self.decode(o)  # (raises the codec's error naming the size)
+        return self._actions(o)
+
+    def _actions(self, o: NDArray[np.floating]) -> NDArray[np.float32]:
+        """``target_to_action(designate(decode(o)))`` for rows ``o (N, obs_dim)`` in one
+        compiled call (:func:`agents._kernels.pursuit_actions`), checked against the action
+        space."""
+        space = self.action_space
+        out = np.empty((o.shape[0], *space.shape), dtype=np.float32)
+        ok = pursuit_actions(
+            o,
+            self.codec._scale_vec,
+            self._cols,
+            *self._pursuit_consts,
+            float(self.config.action_scale),
+            self._flag,
+            space.low,
+            space.high,
+            out,
+        )
+        return out if ok else validate_actions(out, space)
 
     def _action(self, d: dict[str, FloatArray], target: FloatArray) -> NDArray[np.float32]:
         """``codec.target_to_action`` from the already decoded observation(s) ``d`` (the

@@ -133,19 +133,13 @@ BREAKDOWN_TARGETS: tuple[tuple[str, str, str, str], ...] = (
         "trajext_gym.envs.leader_follow",
         "LeaderFollowEnv",
         "_designate",
-        "decision: designate, solve, check, sweep (envs)",
+        "decision: designate, solve, check, sweep, jump (envs)",
     ),
     (
         "trajext_gym.core.extender",
         "TrajectoryExtender",
         "_apply",
         "decision applied: state change, commit (core)",
-    ),
-    (
-        "trajext_gym.envs.leader_follow",
-        "LeaderFollowEnv",
-        "_acceleration_jump",
-        "acceleration jump (envs)",
     ),
     (
         "trajext_gym.envs.leader_follow",

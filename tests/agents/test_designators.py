@@ -532,8 +532,9 @@ def test_pursuit_reproduces_the_actions_recorded_with_the_numpy_implementation(l
 
 @pytest.mark.parametrize("stop_action", [False, True])
 def test_pursuit_act_batch_rows_equal_single_decisions_and_stages(stop_action: bool) -> None:
-    """Every row of a batch is the single observation's action; each stage (target, shaped,
-    avoided) batched equals its single call; bad batches are one-line errors."""
+    """Every row of a batch is the single observation's action and the staged path's (decode,
+    designate, ``target_to_action``); each stage (target, shaped, avoided) batched equals its
+    single call; bad batches are one-line errors."""
     env = gym.make("TrajExt/LeaderFollowCluttered-v0", stop_action=stop_action)
     pursuit = agents.make_designator("pursuit", env)
     rng = np.random.default_rng(3)
@@ -555,6 +556,8 @@ def test_pursuit_act_batch_rows_equal_single_decisions_and_stages(stop_action: b
     shaped = pursuit.shape_step(d, target)
     avoided = pursuit.avoid(d, shaped)
     assert avoided.tobytes() == pursuit.designate(d).tobytes()
+    # the fused action kernel is the staged path's action (decode, designate, target_to_action)
+    assert actions.tobytes() == pursuit._action(d, avoided).tobytes()
     for i in range(0, len(batch), 7):
         di = pursuit.decode(batch[i])
         assert pursuit.pursuit_target(di).tobytes() == target[i].tobytes()

@@ -18,6 +18,7 @@ from trajext_gym.envs import (
     RewardWeights,
     violation_names,
 )
+from trajext_gym.envs._kernels import _acceleration
 
 ID = "TrajExt/LeaderFollow-v0"
 
@@ -551,12 +552,12 @@ def test_huge_finite_actions_are_clipped_not_rejected(make_env: Any) -> None:
     )
 
 
-def test_scalar_acceleration_matches_the_segment(make_env: Any, feasible: Any) -> None:
+def test_compiled_acceleration_matches_the_segment(make_env: Any, feasible: Any) -> None:
     env = make_env(seed=7)
     rng = np.random.default_rng(7)
     _step_until_moving(env, feasible, rng)
     seg = env.extender.current_segment
     for t in np.linspace(seg.t0, seg.t_end, 5):
         np.testing.assert_allclose(
-            env._acceleration(seg, float(t)), seg.acceleration(t), atol=1e-12
+            _acceleration(seg.coeffs, float(t) - seg.t0), seg.acceleration(t), atol=1e-12
         )

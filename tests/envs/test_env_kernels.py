@@ -21,21 +21,29 @@ CASES = [
 
 
 def _verdicts(env: object, rng: np.random.Generator, k: int) -> tuple[int, int]:
-    """Compare ``k`` random waypoints around the anchor; returns (restarts, executes) seen."""
+    """Compare ``k`` random waypoints around the anchor; returns (restarts, executes) seen.
+
+    An accepted candidate's end point is the extender's rest point (bit for bit) and its
+    acceleration jump that of the segments' own derivatives."""
     base = env.unwrapped  # type: ignore[attr-defined]
     ext = base.extender
+    cur, t = ext.current_segment, ext.t
     if ext.state is ExtenderState.EXECUTE:
-        cur = ext.current_segment
-        restart, prev, t0 = False, cur.coeffs, cur.t0 + base.solver.dt
+        restart, t0 = False, cur.t0 + base.solver.dt
     elif ext.at_rest:
-        restart, prev, t0 = True, base._no_prev, ext.t
+        restart, t0 = True, t
     else:
         return 0, 0  # coasting: no candidate
+    live = cur is not None and t < cur.t_end
+    prev, prev_t0 = (base._no_prev, 0.0) if cur is None else (cur.coeffs, cur.t0)
     ax, ay = ext.stop_point
     for w in np.array([ax, ay]) + rng.uniform(-3.0, 3.0, (k, 2)):
         wx, wy = w.tolist()
         out = np.empty((base.config.n + 1, 2))
-        verdict = evaluate_candidate(restart, prev, ax, ay, wx, wy, t0, out, *base._scene_args()[0])
+        args = base._scene_args()[0]
+        verdict, jx, jy, ex, ey = evaluate_candidate(
+            restart, prev, prev_t0, live, t, ax, ay, wx, wy, t0, out, *args
+        )
         ev = ext.evaluate((wx, wy))
         assert ev.segment is not None
         assert out.tolist() == ev.segment.coeffs.tolist()
@@ -43,6 +51,11 @@ def _verdicts(env: object, rng: np.random.Generator, k: int) -> tuple[int, int]:
         if not ev.ok:
             names = ("collision",) if verdict == COLLISION else ev.check.violations
             assert tuple(ev.violations) == names
+            assert (jx, jy, ex, ey) == (0.0, 0.0, 0.0, 0.0)
+            continue
+        assert [ex, ey] == ev.segment.end_position.tolist()
+        was = cur.acceleration(t) if live else np.zeros(2)
+        np.testing.assert_allclose([jx, jy], ev.segment.acceleration(t) - was, atol=1e-9)
     return (1, 0) if restart else (0, 1)
 
 

@@ -502,13 +502,14 @@ def test_resample_stores_the_generator_and_validates() -> None:
 
 
 @pytest.mark.parametrize("level", [0, 2])
-def test_the_common_advance_of_a_caller_equals_advance(level: int) -> None:
-    """``Leader._leg_ahead`` + the caller's ``walk_leg`` + ``World._leader_walked`` (the env's
-    compiled motion) leave the leader as ``World.step_leader`` does, and hand over to it when
-    the advance plans, crosses a leg's end or yields."""
+def test_the_advance_of_a_caller_equals_advance(level: int) -> None:
+    """``Leader._walk_ahead`` + the caller's walk (``walk_leg`` on one leg, else ``walk_legs``)
+    + ``World._leader_walked`` (the env's compiled motion) leave the leader as
+    ``World.step_leader`` does, whether the advance stays on its leg, crosses a leg's end or
+    plans (the same draws), and hand over to it when the leader yields."""
     import copy
 
-    from trajext_gym.world._leader_kernels import walk_leg
+    from trajext_gym.world._leader_kernels import walk_leg, walk_legs
 
     base = World(level=level)
     base.reset(np.random.default_rng(level))
@@ -516,29 +517,31 @@ def test_the_common_advance_of_a_caller_equals_advance(level: int) -> None:
     rng_a, rng_b = np.random.default_rng(5), np.random.default_rng(5)
     far = np.full((20, 2), -50.0)  # a robot path out of the yield reach
     near_every = 7  # every 7th step the robot stands on the leader: it yields
-    used = {"fast": 0, "general": 0, "yield": 0}
+    used = {"one leg": 0, "legs": 0, "planned": 0, "yield": 0}
     for k in range(120):
         robot = far if k % near_every else np.repeat(base.leader.position[None, :], 20, axis=0)
         _, ref = base.step_leader(2.0, rng_a, robot_path=robot)
-        leg = fast.leader._leg_ahead(2.0, rng_b)
-        if leg is not None:
-            t_prev, sub, n, t0, px, py, vx, vy, reach2 = leg
-            times, positions = np.empty(n), np.empty((n, 2))
+        end_before = fast.leader._end_t
+        t_prev, sub, n, legs, i, one_leg, reach2 = fast.leader._walk_ahead(2.0, rng_b)
+        times, positions = np.empty(n), np.empty((n, 2))
+        if one_leg:
+            t0, px, py, vx, vy = legs[i].tolist()
             k0 = walk_leg(t0, px, py, vx, vy, t_prev, sub, robot, reach2, times, positions)
-            if k0 == -1:
-                fast._leader_walked(rng_b, t_prev, positions)
-                used["fast"] += 1
-            else:
-                positions = fast.step_leader(2.0, rng_b, robot_path=robot)[1]
-                used["yield"] += 1
+        else:
+            k0 = walk_legs(legs, t_prev, sub, robot, reach2, times, positions)
+        if k0 == -1:
+            fast._leader_walked(rng_b, t_prev, positions, one_leg)
+            planned = fast.leader._end_t != end_before
+            used["planned" if planned else "one leg" if one_leg else "legs"] += 1
         else:
             positions = fast.step_leader(2.0, rng_b, robot_path=robot)[1]
-            used["general"] += 1
+            used["yield"] += 1
         assert positions.tolist() == ref.tolist(), k
         a, b = base.leader, fast.leader
         assert a.time == b.time and a.position.tolist() == b.position.tolist(), k
         assert a.velocity.tolist() == b.velocity.tolist() and a.is_yielding == b.is_yielding, k
         assert a.waited == b.waited and a.history.tolist() == b.history.tolist(), k
+        assert a.model == b.model, k
         assert [(t0, t1, p.tolist(), v.tolist(), kind) for t0, t1, p, v, kind in a.legs] == [
             (t0, t1, p.tolist(), v.tolist(), kind) for t0, t1, p, v, kind in b.legs
         ], k

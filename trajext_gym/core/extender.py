@@ -398,7 +398,9 @@ class TrajectoryExtender:
         return BatchEvaluation(ok, coeffs, self._t, duration, check, violations)
 
     # -- decisions (state changes) ------------------------------------------------------------
-    def _commit(self, segment: PolySegment, restart: bool) -> None:
+    def _commit(
+        self, segment: PolySegment, restart: bool, rest_xy: tuple[float, float] | None = None
+    ) -> None:
         tr = self._trajectory
         t_j = float(segment.t0)
         x, y = self._rest_xy
@@ -415,7 +417,7 @@ class TrajectoryExtender:
                 tr._append_trusted(PolySegment._trusted_hold(x, y, end, t_j - end), end, t_j)
         tr.cut_and_append(t_j, segment)
         self._current = segment
-        self._rest_xy = _end_xy(segment)
+        self._rest_xy = _end_xy(segment) if rest_xy is None else rest_xy
         self._state = ExtenderState.EXECUTE
         self._k = 0 if restart else self._k + 1
 
@@ -432,7 +434,13 @@ class TrajectoryExtender:
         seg = evaluation.segment if evaluation is not None and accepted else None
         return ExtensionResult(accepted, self._state, seg, evaluation, reason, t, candidates)
 
-    def _apply(self, candidate: PolySegment | None, accepted: bool, coasting: bool = False) -> str:
+    def _apply(
+        self,
+        candidate: PolySegment | None,
+        accepted: bool,
+        coasting: bool = False,
+        rest_xy: tuple[float, float] | None = None,
+    ) -> str:
         """Algorithm 1's state change for one decision at ``self._t``; returns its reason.
 
         ``coasting``: no candidate existed (STOP, before the stop point); nothing changes.
@@ -441,7 +449,8 @@ class TrajectoryExtender:
         decision time advances by ``dt`` in every case. The one implementation of the
         transition, for :meth:`_decide` and for a caller that evaluated its candidate itself
         (the environment's compiled step), which must pass exactly what :meth:`evaluate` would
-        have found.
+        have found; such a caller may pass the accepted candidate's end point as ``rest_xy``
+        (bit for bit ``_end_xy(candidate)``), which the commit would compute otherwise.
         """
         was_executing = self._state is ExtenderState.EXECUTE
         if coasting:
@@ -450,7 +459,7 @@ class TrajectoryExtender:
             self._state = ExtenderState.STOP
             reason = "none"
         elif accepted:
-            self._commit(candidate, restart=not was_executing)
+            self._commit(candidate, restart=not was_executing, rest_xy=rest_xy)
             reason = "extended" if was_executing else "restarted"
         else:
             self._state = ExtenderState.STOP

@@ -10,11 +10,12 @@ whole span). The same kernels on the same floats in the same order, so the verdi
 of the object path bit for bit (``tests/envs/test_env_golden.py`` and the what-if tests check
 it); what it saves is the Python between them (checked public layers and per-step records).
 
-:func:`drive_and_walk_leg` is the common case of a step's motion: the robot's positions on its
-committed segment at the leader's substep times (:func:`~trajext_gym.core.polynomial.held_path`'s
-kernel), the leader's walk on its current leg with the yield pre-test
-(:func:`~trajext_gym.world._leader_kernels.walk_leg`) and, when the leader did not come within
-yield reach, the contact test (:func:`~trajext_gym.world._leader_kernels.min_dist2_at_most`).
+:func:`drive_and_walk` is a step's motion unless the leader yields: the robot's positions on
+its committed segment at the leader's substep times
+(:func:`~trajext_gym.core.polynomial.held_path`'s kernel), the leader's walk on its planned legs
+with the yield pre-test (:func:`~trajext_gym.world._leader_kernels.walk_leg` or ``walk_legs``,
+as ``Leader.advance`` chooses) and, when the leader did not come within yield reach, the
+contact test (:func:`~trajext_gym.world._leader_kernels.min_dist2_at_most`).
 
 :func:`sense_and_encode` is what the robot senses at the end of a step and the observation it
 gets: the line of sight to the leader (:func:`~trajext_gym.world._kernels.segment_clear`), the
@@ -36,9 +37,9 @@ from trajext_gym.core.restrictions import LIMIT_NAMES
 from trajext_gym.core.solver import _affine_next, _affine_restart
 from trajext_gym.envs.observation import _encode_kernel
 from trajext_gym.world._kernels import lidar, segment_clear, sweep
-from trajext_gym.world._leader_kernels import _fill_times, min_dist2_at_most, walk_leg
+from trajext_gym.world._leader_kernels import _fill_times, min_dist2_at_most, walk_leg, walk_legs
 
-__all__ = ["COLLISION", "OVERFLOW", "drive_and_walk_leg", "evaluate_candidate", "sense_and_encode"]
+__all__ = ["COLLISION", "OVERFLOW", "drive_and_walk", "evaluate_candidate", "sense_and_encode"]
 
 #: verdict bit of a candidate that meets the limits but whose sweep meets an obstacle or a wall
 COLLISION = 1 << len(LIMIT_NAMES)
@@ -49,9 +50,42 @@ FloatArray = NDArray[np.float64]
 
 
 @njit
+def _acceleration(coeffs: FloatArray, tau: float) -> tuple[float, float]:
+    """Acceleration of the local polynomial ``coeffs`` at ``tau`` (scalar Horner; at 0:
+    ``2 c_2``), the float operations of the env's ``LeaderFollowEnv._acceleration``."""
+    rows = coeffs.shape[0]
+    if tau == 0.0:
+        if rows < 3:
+            return 0.0, 0.0
+        return 2 * coeffs[2, 0], 2 * coeffs[2, 1]
+    ax = ay = 0.0
+    for i in range(rows - 1, 1, -1):
+        k = i * (i - 1)
+        ax = ax * tau + k * coeffs[i, 0]
+        ay = ay * tau + k * coeffs[i, 1]
+    return ax, ay
+
+
+@njit
+def _end_point(coeffs: FloatArray, t0: float, duration: float) -> tuple[float, float]:
+    """The end point of the segment ``coeffs`` from ``t0`` lasting ``duration`` (scalar
+    Horner, the float operations of ``core.extender._end_xy``)."""
+    tau = (t0 + duration) - t0
+    last = coeffs.shape[0] - 1
+    x, y = coeffs[last, 0], coeffs[last, 1]
+    for r in range(last - 1, -1, -1):
+        x = x * tau + coeffs[r, 0]
+        y = y * tau + coeffs[r, 1]
+    return x, y
+
+
+@njit
 def evaluate_candidate(
     restart: bool,
     prev: FloatArray,
+    prev_t0: float,
+    prev_live: bool,
+    t_jump: float,
     rest_x: float,
     rest_y: float,
     wx: float,
@@ -79,42 +113,52 @@ def evaluate_candidate(
     n_max: int,
     width: float,
     height: float,
-) -> int:
-    """Fill ``out (n+1, 2)`` with the candidate for waypoint ``(wx, wy)`` and return its verdict.
+) -> tuple[int, float, float, float, float]:
+    """Fill ``out (n+1, 2)`` with the candidate for waypoint ``(wx, wy)``; return ``(verdict,
+    jump_x, jump_y, end_x, end_y)``.
 
     The candidate starts at ``t0`` and lasts ``duration``: the next segment after ``prev``
     (``restart`` False) or the restart from rest at ``(rest_x, rest_y)`` (``restart`` True).
     Verdict: :data:`OVERFLOW` if the next segment's coefficients are not finite, else the
     restriction violation bits (bit ``i``: ``LIMIT_NAMES[i]``), or :data:`COLLISION` when the
     limits hold but ``collision_check`` is on and the robot's sweep over ``[t0, t0 + duration]``
-    meets something; 0 = accepted.
+    meets something; 0 = accepted. Only for an accepted candidate (zeros otherwise): the jump
+    of the acceleration at ``t_jump``, the candidate's against the previous segment's (``prev``
+    from ``prev_t0``, counted only if ``prev_live``: the robot was still driving it), and the
+    candidate's end point (where it comes to rest).
     """
     if restart:
         _affine_restart(r_pos, r_wp, rest_x, rest_y, wx, wy, out)
     elif not _affine_next(big_g, g, prev, wx, wy, out):
-        return OVERFLOW
+        return OVERFLOW, 0.0, 0.0, 0.0, 0.0
     code = check_one(out, 0.0, duration, samples, vc2, v_max, c_max, w_max, a_max)[5]
-    if code != 0 or not collision_check:
-        return code
-    t_clear = sweep(
-        obs,
-        edges,
-        discs,
-        out.reshape((1, out.shape[0], 2)),
-        0.0,
-        (t0 + duration) - t0,
-        radius,
-        tol,
-        n_min,
-        n_max,
-        width,
-        height,
-    )[0]
-    return COLLISION if t_clear[0] != math.inf else 0
+    if code != 0:
+        return code, 0.0, 0.0, 0.0, 0.0
+    if collision_check:
+        t_clear = sweep(
+            obs,
+            edges,
+            discs,
+            out.reshape((1, out.shape[0], 2)),
+            0.0,
+            (t0 + duration) - t0,
+            radius,
+            tol,
+            n_min,
+            n_max,
+            width,
+            height,
+        )[0]
+        if t_clear[0] != math.inf:
+            return COLLISION, 0.0, 0.0, 0.0, 0.0
+    ox, oy = _acceleration(prev, t_jump - prev_t0) if prev_live else (0.0, 0.0)
+    nx, ny = _acceleration(out, t_jump - t0)
+    ex, ey = _end_point(out, t0, duration)
+    return 0, nx - ox, ny - oy, ex, ey
 
 
 @njit
-def drive_and_walk_leg(
+def drive_and_walk(
     coeffs: FloatArray,
     seg_t0: float,
     seg_t_end: float,
@@ -125,11 +169,9 @@ def drive_and_walk_leg(
     t_prev: float,
     sub: float,
     n: int,
-    leg_t0: float,
-    px: float,
-    py: float,
-    vx: float,
-    vy: float,
+    legs: FloatArray,
+    i: int,
+    one_leg: bool,
     reach2: float,
 ) -> tuple[FloatArray, FloatArray, FloatArray, int, bool]:
     """``(robot (n, 2), velocity (2,), leader (n, 2), k0, contact)`` of ``n`` substeps from
@@ -137,11 +179,11 @@ def drive_and_walk_leg(
 
     The robot drives ``coeffs`` (from ``seg_t0``, held at its end after ``seg_t_end``; no rows:
     it stands at ``(hold_x, hold_y)``), its velocity taken at ``t_velocity``. The leader walks
-    the leg from ``(px, py)`` at ``leg_t0`` with velocity ``(vx, vy)`` (the arguments from
-    ``t_prev`` on are those ``Leader._leg_ahead`` returns); ``k0`` is the first substep within
-    ``reach2`` (squared yield reach) of the robot, -1 if none (then ``contact``: some
-    substep's squared centre distance is <= ``contact2``; else the leader must yield and
-    ``contact`` is not computed).
+    its leg rows ``legs`` (``[t0, px, py, vx, vy]``): leg ``i`` alone if ``one_leg``, as
+    ``Leader.advance`` does (the arguments from ``t_prev`` on are those
+    ``Leader._walk_ahead`` returns); ``k0`` is the first substep within ``reach2`` (squared
+    yield reach) of the robot, -1 if none (then ``contact``: some substep's squared centre
+    distance is <= ``contact2``; else the leader must yield and ``contact`` is not computed).
     """
     times = np.empty(n)
     _fill_times(t_prev, sub, times)
@@ -154,7 +196,11 @@ def drive_and_walk_leg(
     else:
         _held_path_kernel(coeffs, seg_t0, seg_t_end, times, t_velocity, robot, vel)
     leader = np.empty((n, 2))
-    k0 = walk_leg(leg_t0, px, py, vx, vy, t_prev, sub, robot, reach2, times, leader)
+    if one_leg:
+        t0, px, py, vx, vy = legs[i, 0], legs[i, 1], legs[i, 2], legs[i, 3], legs[i, 4]
+        k0 = walk_leg(t0, px, py, vx, vy, t_prev, sub, robot, reach2, times, leader)
+    else:
+        k0 = walk_legs(legs, t_prev, sub, robot, reach2, times, leader)
     contact = False
     if k0 == -1:
         contact = min_dist2_at_most(robot, leader, contact2)

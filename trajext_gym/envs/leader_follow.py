@@ -27,7 +27,7 @@ from trajext_gym.core.solver import ExtensionSolver
 from trajext_gym.envs._kernels import (
     COLLISION,
     OVERFLOW,
-    drive_and_walk_leg,
+    drive_and_walk,
     evaluate_candidate,
     sense_and_encode,
 )
@@ -482,7 +482,7 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._no_violations = np.zeros(len(VIOLATION_NAMES), dtype=np.bool_)
         self._no_prev = np.zeros((1, 2))  # (the candidate kernel's unused argument on restarts)
         self._no_prev.setflags(write=False)  # (the type of the segments' read-only coeffs)
-        self._no_coeffs = np.zeros((0, 2))  # (drive_and_walk_leg: no segment, the robot stands)
+        self._no_coeffs = np.zeros((0, 2))  # (drive_and_walk: no segment, the robot stands)
         self._no_coeffs.setflags(write=False)
         wc = cfg.world_config
         reach = wc.robot_radius + wc.leader_radius  # (World.leader_contact's contact distance)
@@ -563,11 +563,10 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         ``action_dim`` Python floats (no validation, no human rendering): for vector envs, which
         check and clip all their actions at once. Anything else is undefined behaviour."""
         ext = self._require()
-        t0, previous = ext.t, ext.current_segment
-        waypoint, candidate, reason, violations = self._designate(ext, a)
+        t0 = ext.t
+        waypoint, candidate, reason, violations, jump = self._designate(ext, a)
         accepted = reason in ACCEPTED_REASONS
         rejected = reason == "rejected"  # (a NONE or coasting rejects nothing)
-        jump = self._acceleration_jump(previous, candidate if accepted else None, t0)
         collision_with = self._drive_and_walk(ext, t0)
         action = np.array(a)
         obs, distance, visible, lost, lidar = self._sense(ext, action, rejected)
@@ -832,9 +831,9 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     # -- the stages of a step ------------------------------------------------------------------
     def _designate(
         self, ext: TrajectoryExtender, a: list[float]
-    ) -> tuple[tuple[float, float], PolySegment | None, str, tuple[str, ...]]:
+    ) -> tuple[tuple[float, float], PolySegment | None, str, tuple[str, ...], float]:
         """Algorithm 1's decision for the clipped action ``a``: ``(waypoint, candidate, reason,
-        violations)``, ``reason`` that of :meth:`TrajectoryExtender.extend`.
+        violations, jump)``, ``reason`` that of :meth:`TrajectoryExtender.extend`.
 
         A NONE (``stop_action`` and ``a[2] > 0``) designates the anchor and stops (reason
         ``"none"``). Otherwise the waypoint is ``anchor + R(heading) · S · a[:2]`` and its
@@ -842,37 +841,46 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         (:func:`~trajext_gym.envs._kernels.evaluate_candidate`: the extender's
         ``evaluate`` with the collision validator, the same floats), then the extender applies
         the decision (``TrajectoryExtender._apply``); while coasting there is no candidate.
-        ``violations`` names what a rejected candidate failed.
+        ``violations`` names what a rejected candidate failed; ``jump`` is the acceleration
+        jump [m/s²] at the junction of an accepted candidate (the new segment's acceleration
+        against what the robot was doing, 0 at rest), else 0.
         """
         if self.config.stop_action and a[2] > 0.0:
             waypoint = ext.stop_point
-            return waypoint, None, ext._apply(None, accepted=False), ()
+            return waypoint, None, ext._apply(None, accepted=False), (), 0.0
         waypoint = self._waypoint_xy(a[0], a[1])
         current = ext.current_segment
+        t = ext.t
         if ext.state is ExtenderState.EXECUTE:
             assert current is not None
-            restart, prev, t0 = False, current.coeffs, current.t0 + self.solver.dt
+            restart, t0 = False, current.t0 + self.solver.dt
         elif ext.at_rest:
-            restart, prev, t0 = True, self._no_prev, ext.t
+            restart, t0 = True, t
         else:
-            return waypoint, None, ext._apply(None, accepted=False, coasting=True), ()
+            return waypoint, None, ext._apply(None, accepted=False, coasting=True), (), 0.0
+        if current is None:
+            prev, prev_t0, prev_live = self._no_prev, 0.0, False
+        else:
+            prev, prev_t0, prev_live = current.coeffs, current.t0, t < current.t_end
         wx, wy = waypoint
         out = np.empty((self.config.n + 1, 2))
         verdict = OVERFLOW
         if math.isfinite(wx) and math.isfinite(wy):
             rx, ry = ext.stop_point
             args = self._scene_args()[0]
-            verdict = evaluate_candidate(restart, prev, rx, ry, wx, wy, t0, out, *args)
+            verdict, jx, jy, ex, ey = evaluate_candidate(
+                restart, prev, prev_t0, prev_live, t, rx, ry, wx, wy, t0, out, *args
+            )
         if verdict == OVERFLOW:  # the extender's own path raises the ValueError naming it
             ext.extend(waypoint)
             raise AssertionError(f"the extender accepted waypoint {waypoint} (unreachable)")
         candidate = PolySegment._trusted(t0, self.solver.duration, out)
-        accepted = verdict == 0
-        reason = ext._apply(candidate, accepted)
-        if accepted:
-            return waypoint, candidate, reason, ()
+        if verdict == 0:
+            reason = ext._apply(candidate, accepted=True, rest_xy=(ex, ey))
+            return waypoint, candidate, reason, (), math.hypot(jx, jy)
+        reason = ext._apply(candidate, accepted=False)
         failed = ("collision",) if verdict == COLLISION else _NAMES_BY_CODE[verdict]
-        return waypoint, candidate, reason, failed
+        return waypoint, candidate, reason, failed, 0.0
 
     def _scene_args(self) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
         """The constant arguments of :func:`evaluate_candidate` (the solver's maps, the
@@ -911,21 +919,6 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._scene_cache = (geom, (candidate, sense))
         return candidate, sense
 
-    def _acceleration_jump(
-        self, previous: PolySegment | None, accepted: PolySegment | None, t: float
-    ) -> float:
-        """|Δa| [m/s²] at the junction ``t`` of the ``accepted`` segment (0 if None): the new
-        segment's acceleration against what the robot was doing (0 at rest)."""
-        if accepted is None:
-            return 0.0
-        ox, oy = (
-            self._acceleration(previous, t)
-            if previous is not None and t < previous.t_end
-            else (0.0, 0.0)
-        )
-        nx, ny = self._acceleration(accepted, t)
-        return math.hypot(nx - ox, ny - oy)
-
     def _drive_and_walk(self, ext: TrajectoryExtender, t0: float) -> str:
         """Δt of motion from ``t0``: the robot drives its committed trajectory while the leader
         walks (yielding to the robot's path); returns what the robot touched (``""``: nothing).
@@ -935,28 +928,28 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         cfg, world = self.config, self.world
         t1 = t0 + cfg.dt
         rng = self.np_random
-        leader = world.leader
-        leg = leader._leg_ahead(cfg.dt, rng)
-        if leg is not None:  # the common case: one compiled call, see drive_and_walk_leg
-            seg = ext.current_segment
-            hx, hy = ext.stop_point
-            robot_path, velocity, leader_path, k0, contact = drive_and_walk_leg(
-                self._no_coeffs if seg is None else seg.coeffs,
-                0.0 if seg is None else seg.t0,
-                0.0 if seg is None else seg.t_end,
-                hx,
-                hy,
-                t1,
-                self._contact2,
-                *leg,
-            )
-            if k0 == -1:
-                world._leader_walked(rng, leg[0], leader_path)
-            else:  # the leader yields: the general advance (it walks the same leg again)
-                leg = None
-        else:
-            robot_path, velocity = self._drive(ext, world.leader_times(cfg.dt), t1)
-        if leg is None:
+        t_prev, sub, n, legs, i, one_leg, reach2 = world.leader._walk_ahead(cfg.dt, rng)
+        seg = ext.current_segment
+        hx, hy = ext.stop_point
+        robot_path, velocity, leader_path, k0, contact = drive_and_walk(
+            self._no_coeffs if seg is None else seg.coeffs,
+            0.0 if seg is None else seg.t0,
+            0.0 if seg is None else seg.t_end,
+            hx,
+            hy,
+            t1,
+            self._contact2,
+            t_prev,
+            sub,
+            n,
+            legs,
+            i,
+            one_leg,
+            reach2,
+        )
+        if k0 == -1:
+            world._leader_walked(rng, t_prev, leader_path, one_leg)
+        else:  # the leader yields: the general advance (it walks the same legs again)
             _, leader_path = world.step_leader(cfg.dt, rng, robot_path=robot_path)
             contact = world.leader_contact(robot_path, leader_path)
         collision_with = "leader" if contact else ""
@@ -1242,28 +1235,6 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def _positions(self, times: FloatArray) -> FloatArray:
         """Robot positions ``(N, 2)`` at ``times`` >= the last junction (see :meth:`_drive`)."""
         return self._drive(self._require(), np.asarray(times, dtype=np.float64), math.inf)[0]
-
-    @staticmethod
-    def _acceleration(seg: PolySegment, t: float) -> tuple[float, float]:
-        """Acceleration [m/s²] of ``seg`` at absolute time ``t`` (scalar Horner on its coeffs).
-
-        At ``seg.t0`` (a new segment's junction) it is ``2 c_2``: what Horner's rule gives
-        there, up to the sign of a zero result.
-        """
-        tau = t - seg.t0
-        c = seg.coeffs
-        if tau == 0.0:
-            if c.shape[0] < 3:
-                return 0.0, 0.0
-            x, y = c[2].tolist()
-            return 2 * x, 2 * y
-        ax = ay = 0.0
-        rows = c.tolist()
-        for i in range(len(rows) - 1, 1, -1):
-            k = i * (i - 1)
-            ax = ax * tau + k * rows[i][0]
-            ay = ay * tau + k * rows[i][1]
-        return ax, ay
 
     def _waypoints_ahead(self, ext: TrajectoryExtender, t: float) -> FloatArray:
         """The observation's other carried-over waypoints ``(m-2, 2)``: the robot's positions

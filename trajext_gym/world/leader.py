@@ -450,26 +450,28 @@ class Leader:
                 )
         t_prev = self.time
         t_new = t_prev + n * self._sub
-        plan = self._end_t < t_new
-        if plan or self._legs_t1[0] < t_prev:
+        if robot_path is not None and (self._end_t < t_new or self._legs_t1[0] < t_prev):
             # planning and pruning change the state: check the robot path first
-            if robot_path is not None and not all_finite(robot):
+            if not all_finite(robot):
                 raise ValueError("robot_path must be finite")
-            if rng is not None:
-                self._rng = rng
-            if plan:
-                self._ensure_planned(t_new)
-            if self._legs_t1[0] < t_prev:
-                self._prune(t_prev)
+        one_leg = self._plan_walk(t_prev, t_new, rng)
         times = np.empty(n)
         positions = np.empty((n, 2))
         i = self._cur
-        t0 = self._legs_t0[i]
-        one_leg = self._legs_t1[i] > t_new and t0 <= t_prev  # the current leg, which stays current
         if one_leg:
             (px, py), (vx, vy) = self._legs_p0[i], self._legs_v[i]
             k0 = walk_leg(
-                t0, px, py, vx, vy, t_prev, self._sub, robot, self._reach2, times, positions
+                self._legs_t0[i],
+                px,
+                py,
+                vx,
+                vy,
+                t_prev,
+                self._sub,
+                robot,
+                self._reach2,
+                times,
+                positions,
             )
         else:
             k0 = walk_legs(
@@ -477,72 +479,84 @@ class Leader:
             )
         if k0 == -2:  # the kernel checked the robot path first: nothing changed
             raise ValueError("robot_path must be finite")
-        if k0 == -1 and one_leg:
-            self._walked_leg(rng, t_prev, positions)
+        if k0 == -1:
+            self._walked(rng, t_prev, positions, one_leg)
             return times, positions
+        # a planned substep comes within yield reach: walk them one by one from there
         if rng is not None:
             self._rng = rng
         self._window_start = t_prev
         self.time = t_new
-        if k0 >= 0:  # a planned substep comes within yield reach: walk them one by one
-            self._yield_walk(positions, times, robot, t_prev, t_new, k0)
-        else:
-            self._yielding = False
-            self._waited = 0.0
+        self._yield_walk(positions, times, robot, t_prev, t_new, k0)
         self._history.append(positions)
         self._update_state(positions[-1])
         if self._yielding:
             self.velocity = np.zeros(2)
         return times, positions
 
-    # -- the common advance, for a caller that walks the leg itself ------------------------------
-    def _leg_ahead(
-        self, duration: float, rng: np.random.Generator | None
-    ) -> tuple[float, float, int, float, float, float, float, float, float] | None:
-        """The walk of an :meth:`advance` of ``duration`` that stays on the current leg with no
-        leg to plan, as ``(t_prev, substep, n, t0, px, py, vx, vy, reach2)`` (the clock, the
-        substeps, the leg's start time, start and velocity, the squared yield reach); None when
-        the advance needs :meth:`advance` itself. The legs that ended are pruned first, as
-        :meth:`advance` does.
-
-        With the leg, a caller (the environment's compiled step) walks it as
-        :func:`~trajext_gym.world._leader_kernels.walk_leg` does and, if no substep came
-        within yield reach of the robot, ends the advance with :meth:`_walked_leg`;
-        otherwise it calls :meth:`advance`, which finds the same leg and yields.
-        """
-        n = self._substeps(duration)
-        if self._rng is None:
-            raise ValueError("Leader.advance called before reset")
-        t_prev = self.time
-        t_new = t_prev + n * self._sub
-        if self._end_t < t_new:
-            return None
-        if self._legs_t1[0] < t_prev:
+    def _plan_walk(self, t_prev: float, t_new: float, rng: np.random.Generator | None) -> bool:
+        """Before the walk of an advance from ``t_prev`` to ``t_new``: plan legs up to
+        ``t_new`` and prune the legs that ended before ``t_prev``; returns whether the walk
+        lies on the current leg, which stays current (``one_leg``)."""
+        plan = self._end_t < t_new
+        if plan or self._legs_t1[0] < t_prev:
             if rng is not None:
                 self._rng = rng
-            self._prune(t_prev)
+            if plan:
+                self._ensure_planned(t_new)
+            if self._legs_t1[0] < t_prev:
+                self._prune(t_prev)
         i = self._cur
-        t0 = self._legs_t0[i]
-        if not (self._legs_t1[i] > t_new and t0 <= t_prev):
-            return None
-        (px, py), (vx, vy) = self._legs_p0[i], self._legs_v[i]
-        return t_prev, self._sub, n, t0, px, py, vx, vy, self._reach2
+        return self._legs_t1[i] > t_new and self._legs_t0[i] <= t_prev
 
-    def _walked_leg(
-        self, rng: np.random.Generator | None, t_prev: float, positions: FloatArray
+    def _walked(
+        self,
+        rng: np.random.Generator | None,
+        t_prev: float,
+        positions: FloatArray,
+        one_leg: bool,
     ) -> None:
-        """End an advance from ``t_prev`` that walked the current leg to ``positions (n, 2)``
-        (a fresh array) without coming within yield reach: the clock moves ``n`` substeps on."""
+        """End an advance from ``t_prev`` that walked to ``positions (n, 2)`` (a fresh array)
+        without coming within yield reach: the clock moves ``n`` substeps on. ``one_leg``: the
+        walk stayed on the current leg (:meth:`_plan_walk`)."""
         if rng is not None:
             self._rng = rng
         self._window_start = t_prev
         self.time = t_prev + positions.shape[0] * self._sub
         self._history.append(positions)
-        self.position = positions[-1].copy()
-        if self._yielding:  # moving again: the velocity was zeroed while waiting
+        if one_leg:
+            self.position = positions[-1].copy()
+            if self._yielding:  # moving again: the velocity was zeroed while waiting
+                self._yielding = False
+                self.velocity = np.array(self._legs_v[self._cur])
+        else:
             self._yielding = False
-            self.velocity = np.array(self._legs_v[self._cur])
+            self._update_state(positions[-1])
         self._waited = 0.0
+
+    # -- the advance of a caller that walks the legs itself ------------------------------------
+    def _walk_ahead(
+        self, duration: float, rng: np.random.Generator | None
+    ) -> tuple[float, float, int, FloatArray, int, bool, float]:
+        """Prepare an :meth:`advance` of ``duration`` for a caller that walks it itself:
+        plan and prune as :meth:`advance` does (the same draws), then return the walk as
+        ``(t_prev, substep, n, legs, i, one_leg, reach2)``: the clock, the substeps, the leg
+        rows ``[t0, px, py, vx, vy]`` (:meth:`_legs_rows`, a view), the current leg's index,
+        whether the walk stays on it, and the squared yield reach.
+
+        The caller (the environment's compiled step,
+        :func:`~trajext_gym.envs._kernels.drive_and_walk`) walks leg ``i`` as
+        :func:`~trajext_gym.world._leader_kernels.walk_leg` does if ``one_leg``, else the rows
+        as :func:`~trajext_gym.world._leader_kernels.walk_legs` does; if no substep came within
+        yield reach of the robot, it ends the advance with :meth:`_walked`, otherwise it calls
+        :meth:`advance`, which has nothing left to plan, walks the same legs and yields.
+        """
+        n = self._substeps(duration)
+        if self._rng is None:
+            raise ValueError("Leader.advance called before reset")
+        t_prev = self.time
+        one_leg = self._plan_walk(t_prev, t_prev + n * self._sub, rng)
+        return t_prev, self._sub, n, self._legs_rows(), self._cur, one_leg, self._reach2
 
     # -- yielding ------------------------------------------------------------------------------
     def _yield_walk(

@@ -353,11 +353,15 @@ class World:
         return out
 
     def _leader_walked(
-        self, rng: np.random.Generator | None, t_prev: float, positions: FloatArray
+        self,
+        rng: np.random.Generator | None,
+        t_prev: float,
+        positions: FloatArray,
+        one_leg: bool,
     ) -> None:
-        """:meth:`step_leader` for a caller that walked the leader's current leg itself
-        (:meth:`Leader._leg_ahead`, then :meth:`Leader._walked_leg`)."""
-        self.leader._walked_leg(rng, t_prev, positions)
+        """:meth:`step_leader` for a caller that walked the leader itself
+        (:meth:`Leader._walk_ahead`, then :meth:`Leader._walked`)."""
+        self.leader._walked(rng, t_prev, positions, one_leg)
         self._dirty = True
 
     def resample_leader(
