@@ -188,7 +188,6 @@ def test_snapshot_covers_every_episode_attribute() -> None:
         "_no_wps",
         "_no_violations",
         "_renderer",
-        "_snapshot_scene",
         "action_space",
         "codec",
         "config",

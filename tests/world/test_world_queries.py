@@ -422,3 +422,70 @@ def test_queries_answer_for_the_current_scene_and_return_fresh_arrays() -> None:
     assert world.lidar(p, 0.3).tobytes() == _scene(_LAYOUT_B).lidar(p, 0.3).tobytes()
     assert world.line_of_sight(a, b) is True
     assert world.line_of_sight(a, b) == world.line_of_sight_pymunk(a, b)
+
+
+def _grazing_legs(world: World, rng: np.random.Generator, r: float, n: int) -> np.ndarray:
+    """Legs ``(n, 4)`` from free starts: random ones, and legs passing an obstacle's surface or
+    an arena wall at ``r`` plus a tiny offset (either side), as the leader's clear-path query
+    meets them."""
+    geom = world.geometry
+    w, h = world.arena
+    starts = _free_points(world, rng, n, clearance=r + 1e-3)
+    legs = []
+    for k, a in enumerate(starts):
+        heading = rng.uniform(-math.pi, math.pi)
+        length = rng.uniform(0.5, 6.0)
+        b = a + length * np.array([math.cos(heading), math.sin(heading)])
+        if k % 2:  # end the leg where the moving disc just touches the nearest thing
+            d, _ = geom.clearance(b[None, :])
+            b = b + (d[0] - r + rng.choice([-1e-6, 1e-6, -1e-10, 1e-10])) * (a - b) / max(
+                np.linalg.norm(a - b), 1e-9
+            )
+        b = np.clip(b, 1e-3, [w - 1e-3, h - 1e-3])
+        legs.append([*a, *b])
+    # legs starting beside a wall's extension and moving into its rounded end, where
+    # Chipmunk reports no contact, and legs at shallow angles to the arena walls
+    for ob in world.obstacles:
+        if ob.kind != "wall":
+            continue
+        p, q = ob.vertices
+        u = (q - p) / np.linalg.norm(q - p)
+        normal = np.array([-u[1], u[0]])
+        for _ in range(10):
+            side = rng.uniform(-1.0, 1.0) * (ob.radius + r)
+            a = q + rng.uniform(0.6, 2.0) * u + side * normal
+            b = q + rng.uniform(-0.5, 0.3) * u + (side + rng.normal(0.0, 0.05)) * normal
+            legs.append([*a, *b])
+    for _ in range(20):
+        y = r + rng.uniform(0.0, 0.2)
+        x0 = rng.uniform(1.0, w - 1.0)
+        legs.append([x0, y + rng.uniform(0.05, 0.3), x0 + rng.uniform(-4.0, 4.0), y - 0.1])
+    return np.array(legs)
+
+
+@pytest.mark.parametrize("level", [1, 2])
+def test_thick_segment_verdict_agrees_with_pymunk(level: int) -> None:
+    """Wherever the compiled leg check decides (CLEAR or BLOCKED), pymunk's thick-segment query
+    gives that answer; it leaves only legs within its margin of a contact to pymunk."""
+    from trajext_gym.world._kernels import BLOCKED, CLEAR, UNSURE, thick_segment_verdict
+    from trajext_gym.world.obstacles import thick_segment_query
+
+    counts = {CLEAR: 0, BLOCKED: 0, UNSURE: 0}
+    blind = 0
+    for seed in range(3):
+        world = _world(level, seed)
+        cfg = world.config
+        r = cfg.leader_radius + cfg.leader_margin
+        tables = (*world.geometry._kernel_tables, world._segments)
+        for ax, ay, bx, by in _grazing_legs(world, np.random.default_rng(seed), r, 300).tolist():
+            v = thick_segment_verdict(*tables, ax, ay, bx, by, r, 1e-7)
+            counts[v] += 1
+            if v != UNSURE:
+                hit = thick_segment_query(world.space, (ax, ay), (bx, by), r, SCENE)
+                assert (hit is None) == (v == CLEAR), (seed, ax, ay, bx, by, v)
+            if v == CLEAR:
+                line = np.linspace([ax, ay], [bx, by], 400)
+                blind += bool(world.geometry.clearance(line)[0].min() < r - 1e-3)
+    assert counts[CLEAR] > 100 and counts[BLOCKED] > 100, counts
+    assert counts[UNSURE] < 0.05 * sum(counts.values()), counts
+    assert blind > 0  # CLEAR where the disc does meet a wall's end: Chipmunk's blind spot

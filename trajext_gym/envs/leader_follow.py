@@ -233,9 +233,8 @@ _EPISODE_ATTRS: tuple[str, ...] = (
     "_n_steps",
     "_last_step",
 )
-#: the World attributes holding its pymunk scene, built together at ``World.reset`` (the space
-#: with the walls, the obstacles and the two kinematic bodies; the shape -> obstacle map); they
-#: are copied as a whole, the bodies' positions being re-synced from the leader and the robot
+#: the World attributes holding its pymunk scene (built on first use, ``World.space``): a
+#: snapshot carries none of them (its world builds the space again if it is ever needed)
 _SCENE_ATTRS: tuple[str, ...] = (
     "_space",
     "_leader_body",
@@ -442,13 +441,14 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     :class:`EnvState`, a pickle-able opaque object, and :meth:`set_state` restores it, into this
     env or another one with the same config; the restored env then continues bit for bit as the
     original did from that point (same observations, rewards, ``info``). It covers everything
-    that determines the future: the world (pymunk space and bodies, obstacles), the leader (its
-    planned legs, pauses, yield bookkeeping), the extender and its trajectory, the observation
-    memory (last seen leader, previous action, ...), the episode's counters and ``np_random``'s
-    bit generator state. Not covered: the wrappers' state (a ``TimeLimit`` keeps counting its
-    steps; :attr:`EnvState.steps` says how many the snapshot's episode had taken), the action
-    and observation spaces' own samplers, and the renderer. Taking a snapshot changes nothing in
-    the env; a snapshot shares nothing mutable with any live env.
+    that determines the future: the world (obstacles, robot; its pymunk space is built from
+    them when needed), the leader (its planned legs, pauses, yield bookkeeping), the extender
+    and its trajectory, the observation memory (last seen leader, previous action, ...), the
+    episode's counters and ``np_random``'s bit generator state. Not covered: the wrappers'
+    state (a ``TimeLimit`` keeps counting its steps; :attr:`EnvState.steps` says how many the
+    snapshot's episode had taken), the action and observation spaces' own samplers, and the
+    renderer. Taking a snapshot changes nothing in the env; a snapshot shares nothing mutable
+    with any live env.
 
     ## Version History
 
@@ -493,7 +493,6 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._action_shape = (cfg.action_dim,)
         # (geometry, pristine copy of the world's pymunk scene) shared by the snapshots of one
         # scene (see get_state); not episode state
-        self._snapshot_scene: tuple[Any, dict[str, Any]] | None = None
         # per-episode state (_EPISODE_ATTRS; set by reset)
         self._heading = 0.0  # heading of the robot frame [rad]
         self._pos = np.zeros(2)  # robot position and velocity at the decision time
@@ -733,29 +732,24 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         attributes and ``np_random`` (so the leader's generator, which *is* ``np_random``,
         stays that one object). Immutable parts are shared instead of copied: the solver, the
         restrictions, the configs, the compiled obstacle geometry, the obstacles and the
-        trajectory's polynomial segments. The pymunk scene is copied as a whole once per
-        scene (built at reset, it does not change during an episode, except the two kinematic
-        bodies, which the world re-syncs from the leader and the robot before any pymunk
-        query): every snapshot of that scene refers to that one private copy, which no live
-        env ever uses.
+        trajectory's polynomial segments. The pymunk space is not copied: a world builds it
+        from the obstacles on first use (``World.space``), and :meth:`set_state` keeps this
+        env's own when the snapshot is of the scene it holds.
         """
         ext = self._require()
         w = self.world
         wv = vars(w)
-        cache = self._snapshot_scene
-        if cache is None or cache[0] is not wv["_geometry"]:
-            scene = copy.deepcopy({a: wv[a] for a in _SCENE_ATTRS})
-            cache = self._snapshot_scene = (wv["_geometry"], scene)
         memo = self._shared_memo(self.world, ext)
-        for a in _SCENE_ATTRS:
-            memo[id(wv[a])] = cache[1][a]
+        scene = {a: wv[a] for a in _SCENE_ATTRS}
+        for value in scene.values():
+            if value is not None:
+                memo[id(value)] = type(value)() if isinstance(value, dict) else None
         rng = self._np_random  # (the leader's generator too: the same object)
         assert rng is not None
         memo[id(rng)] = _copy_generator(rng)
         src: dict[str, Any] = {a: getattr(self, a) for a in _EPISODE_ATTRS}
         src.update(world=w, ext=ext, np_random=self._np_random, np_random_seed=self._np_random_seed)
         payload = copy.deepcopy(src, memo)
-        vars(payload["world"])["_dirty"] = True  # its bodies are the shared scene copy's
         return EnvState(self.config, float(ext.t), int(self._n_steps), payload)
 
     def set_state(self, state: EnvState) -> None:
@@ -793,18 +787,15 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         for a in ("config", "_ray_angles", "_ray_units", "_ray_deltas"):
             memo[id(swv[a])] = wv[a]
         memo[id(p["np_random"])] = _copy_generator(p["np_random"])
-        reuse = wv["_geometry"] is swv["_geometry"]  # this world holds that scene already
-        if reuse:
-            for a in _SCENE_ATTRS:
-                memo[id(swv[a])] = wv[a]
+        # this world's pymunk space serves the snapshot's scene if it is that scene's
+        scene = {a: wv[a] for a in _SCENE_ATTRS} if wv["_geometry"] is swv["_geometry"] else {}
         src: dict[str, Any] = {k: v for k, v in p.items() if k != "world"}
         src["world_vars"] = swv
         new = copy.deepcopy(src, memo)
         wv.clear()
         wv.update(new.pop("world_vars"))
+        wv.update(scene)
         wv["_dirty"] = True  # re-sync the pymunk bodies before any pymunk query
-        if not reuse:  # the snapshot's scene copy serves this env's next snapshots
-            self._snapshot_scene = (swv["_geometry"], {a: swv[a] for a in _SCENE_ATTRS})
         self._ext = new.pop("ext")
         self._np_random = new.pop("np_random")
         self._np_random_seed = new.pop("np_random_seed")

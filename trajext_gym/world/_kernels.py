@@ -36,6 +36,7 @@ __all__ = [
     "point_clearance",
     "segment_clear",
     "sweep",
+    "thick_segment_verdict",
 ]
 
 _INF = math.inf
@@ -251,6 +252,24 @@ def lidar(
 
 
 @njit
+def _bound_meets(
+    obs: np.ndarray, i: int, ax: float, ay: float, dx: float, dy: float, pad: float
+) -> bool:
+    """True if the segment from ``(ax, ay)`` along ``(dx, dy)`` comes within ``pad`` [m] of
+    obstacle ``i``'s bounding circle."""
+    wx = obs[i, 0] - ax
+    wy = obs[i, 1] - ay
+    l2 = dx * dx + dy * dy
+    t = 0.0
+    if l2 > 0.0:
+        t = min(max((wx * dx + wy * dy) * (1.0 / l2), 0.0), 1.0)
+    ex = wx - t * dx
+    ey = wy - t * dy
+    reach = obs[i, 2] + pad
+    return ex * ex + ey * ey <= reach * reach
+
+
+@njit
 def segment_clear(
     obs: np.ndarray,
     edges: np.ndarray,
@@ -264,23 +283,149 @@ def segment_clear(
     blocks); only obstacles whose bounding circle (padded by 1e-9 m) meets it are tested."""
     dx = bx - ax
     dy = by - ay
-    l2 = dx * dx + dy * dy
     for i in range(obs.shape[0]):
-        wx = obs[i, 0] - ax
-        wy = obs[i, 1] - ay
-        t = 0.0
-        if l2 > 0.0:
-            t = min(max((wx * dx + wy * dy) * (1.0 / l2), 0.0), 1.0)
-        ex = wx - t * dx
-        ey = wy - t * dy
-        reach = obs[i, 2] + 1e-9
-        if ex * ex + ey * ey > reach * reach:
+        if not _bound_meets(obs, i, ax, ay, dx, dy, 1e-9):
             continue
         if cast_obstacle(obs, edges, discs, i, ax, ay, dx, dy, 0.0) <= 1.0:
             return False
         if obstacle_distance(obs, i, ax, ay) <= 0.0:
             return False
     return True
+
+
+#: ``thick_segment_verdict``'s answers: pymunk finds no contact / a contact / too close to tell
+CLEAR, BLOCKED, UNSURE = 1, 0, -1
+
+
+@njit
+def _segment_shape_verdict(
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+    radius: float,
+    sax: float,
+    say: float,
+    sbx: float,
+    sby: float,
+    sr: float,
+    eps: float,
+) -> int:
+    """Chipmunk's ``cpShapeSegmentQuery`` of a disc of ``radius`` moving ``a -> b`` against a
+    pymunk ``Segment`` from ``(sax, say)`` to ``(sbx, sby)`` of radius ``sr``, decided with the
+    margin ``eps`` (UNSURE where a quantity it compares lies within it of its threshold).
+
+    As Chipmunk: a start within ``radius`` of the segment is a contact; otherwise, if the line
+    through ``a, b`` passes between the segment's end points shifted towards ``a`` by
+    ``sr + radius``, only the crossing of that shifted face counts (a disc starting beside the
+    segment's extension and moving into its rounded end is not reported), else only the two
+    rounded ends do.
+    """
+    ex = sbx - sax
+    ey = sby - say
+    l2 = ex * ex + ey * ey
+    t = 0.0
+    if l2 > 0.0:
+        t = min(max(((ax - sax) * ex + (ay - say) * ey) / l2, 0.0), 1.0)
+    gap = math.hypot(ax - (sax + t * ex), ay - (say + t * ey)) - sr
+    if gap < radius - eps:
+        return BLOCKED
+    if gap <= radius + eps:
+        return UNSURE
+    inv = 1.0 / (math.sqrt(l2) + 2.2250738585072014e-308)
+    nx = ey * inv  # cpvrperp(cpvnormalize(b - a))
+    ny = -ex * inv
+    d = (sax - ax) * nx + (say - ay) * ny
+    if abs(d) <= eps:
+        return UNSURE
+    rr = sr + radius
+    fx, fy = (-nx, -ny) if d > 0.0 else (nx, ny)
+    dx = bx - ax
+    dy = by - ay
+    length = math.hypot(dx, dy)
+    if length == 0.0:
+        return CLEAR  # (Chipmunk: no crossing of the face, no entry into an end)
+    c1 = dx * (say + fy * rr - ay) - dy * (sax + fx * rr - ax)
+    c2 = dx * (sby + fy * rr - ay) - dy * (sbx + fx * rr - ax)
+    if abs(c1) <= eps * length or abs(c2) <= eps * length:
+        return UNSURE
+    if c1 * c2 < 0.0:  # the face
+        d_offset = d - rr if d > 0.0 else d + rr
+        a_d = -d_offset
+        b_d = dx * nx + dy * ny - d_offset
+        if abs(a_d) <= eps or abs(b_d) <= eps:
+            return UNSURE
+        return BLOCKED if a_d * b_d < 0.0 else CLEAR
+    qa = dx * dx + dy * dy
+    verdict = CLEAR
+    for cx, cy in ((sax, say), (sbx, sby)):  # the rounded ends
+        if _cast_disc(ax, ay, dx, dy, qa, cx, cy, rr - eps) <= 1.0:
+            return BLOCKED
+        if _cast_disc(ax, ay, dx, dy, qa, cx, cy, rr + eps) <= 1.0:
+            verdict = UNSURE
+    return verdict
+
+
+@njit
+def thick_segment_verdict(
+    obs: np.ndarray,
+    edges: np.ndarray,
+    discs: np.ndarray,
+    segments: np.ndarray,
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+    radius: float,
+    eps: float,
+) -> int:
+    """What ``obstacles.thick_segment_query`` (pymunk: a disc of ``radius`` moving from ``a``
+    to ``b`` against the obstacles and the arena walls) answers, wherever the geometry decides
+    it with the margin ``eps`` [m]: :data:`CLEAR`, :data:`BLOCKED`, or :data:`UNSURE` (ask
+    pymunk). BLOCKED as soon as one shape is; CLEAR if every shape is.
+
+    ``segments (K, 5)``: the scene's pymunk ``Segment`` shapes ``[ax, ay, bx, by, radius]``
+    (the arena walls and the wall obstacles), decided as Chipmunk does
+    (:func:`_segment_shape_verdict`). Boxes and circles (rows of ``obs`` of kind 0 and 2,
+    culled by their bounding circles): a start within ``radius`` of one is a contact (as
+    Chipmunk's query reports it), else a contact is the centre's entry into the obstacle grown
+    by ``radius`` (:func:`cast_obstacle`), which Chipmunk's polygon and circle queries report
+    exactly; UNSURE within ``eps`` of either.
+    """
+    unsure = False
+    for k in range(segments.shape[0]):
+        v = _segment_shape_verdict(
+            ax,
+            ay,
+            bx,
+            by,
+            radius,
+            segments[k, 0],
+            segments[k, 1],
+            segments[k, 2],
+            segments[k, 3],
+            segments[k, 4],
+            eps,
+        )
+        if v == BLOCKED:
+            return BLOCKED
+        if v == UNSURE:
+            unsure = True
+    dx = bx - ax
+    dy = by - ay
+    for i in range(obs.shape[0]):
+        if obs[i, 3] == 1.0 or not _bound_meets(obs, i, ax, ay, dx, dy, radius + 2.0 * eps):
+            continue  # (a wall is one of the segments)
+        gap = obstacle_distance(obs, i, ax, ay)
+        if gap < radius - eps:
+            return BLOCKED
+        if gap <= radius + eps:
+            unsure = True
+        elif cast_obstacle(obs, edges, discs, i, ax, ay, dx, dy, radius - eps) <= 1.0:
+            return BLOCKED
+        elif cast_obstacle(obs, edges, discs, i, ax, ay, dx, dy, radius + eps) <= 1.0:
+            unsure = True
+    return UNSURE if unsure else CLEAR
 
 
 @njit

@@ -41,6 +41,7 @@ __all__ = [
     "Obstacle",
     "add_to_space",
     "generate_layout",
+    "segment_shapes",
     "thick_segment_query",
 ]
 
@@ -250,18 +251,11 @@ def add_to_space(
     faces exactly on its boundary. Returns the shapes in insertion order (walls first).
     """
     body = space.static_body
-    t = config.wall_thickness
-    w, h = config.arena_width, config.arena_height
     wall_filter = pymunk.ShapeFilter(categories=CAT_WALL)
     obstacle_filter = pymunk.ShapeFilter(categories=CAT_OBSTACLE)
     shapes: list[pymunk.Shape] = []
-    for a, b in (
-        ((-t, -0.5 * t), (w + t, -0.5 * t)),
-        ((w + 0.5 * t, -t), (w + 0.5 * t, h + t)),
-        ((w + t, h + 0.5 * t), (-t, h + 0.5 * t)),
-        ((-0.5 * t, h + t), (-0.5 * t, -t)),
-    ):
-        seg = pymunk.Segment(body, a, b, 0.5 * t)
+    for a, b, radius in _arena_walls(config):
+        seg = pymunk.Segment(body, a, b, radius)
         seg.filter = wall_filter
         shapes.append(seg)
     for ob in obstacles:
@@ -277,6 +271,34 @@ def add_to_space(
         shapes.append(shape)
     space.add(*shapes)
     return shapes
+
+
+def _arena_walls(
+    config: WorldConfig,
+) -> tuple[tuple[tuple[float, float], tuple[float, float], float], ...]:
+    """The arena walls as pymunk segments ``(a, b, radius)``: thick segments lying outside the
+    interior ``[0, W] x [0, H]``, their inner faces exactly on its boundary."""
+    t = config.wall_thickness
+    w, h = config.arena_width, config.arena_height
+    return (
+        ((-t, -0.5 * t), (w + t, -0.5 * t), 0.5 * t),
+        ((w + 0.5 * t, -t), (w + 0.5 * t, h + t), 0.5 * t),
+        ((w + t, h + 0.5 * t), (-t, h + 0.5 * t), 0.5 * t),
+        ((-0.5 * t, h + t), (-0.5 * t, -t), 0.5 * t),
+    )
+
+
+def segment_shapes(obstacles: list[Obstacle], config: WorldConfig) -> FloatArray:
+    """The pymunk ``Segment`` shapes :func:`add_to_space` makes, as rows ``[ax, ay, bx, by,
+    radius]`` ``(K, 5)``: the arena walls, then the wall obstacles in list order (the same
+    floats), for the compiled leg check
+    (:func:`~trajext_gym.world._kernels.thick_segment_verdict`)."""
+    rows = [(*a, *b, radius) for a, b, radius in _arena_walls(config)]
+    for ob in obstacles:
+        if ob.kind == "wall":
+            (ax, ay), (bx, by) = ob.vertices.tolist()
+            rows.append((ax, ay, bx, by, ob.radius))
+    return np.array(rows, dtype=np.float64)
 
 
 def thick_segment_query(

@@ -1,9 +1,13 @@
 """The 2D world: a pymunk space with a walled arena, static obstacles, the leader and the robot.
 
-pymunk is the source of truth for the scene (``world.space``). The per-step queries (sweep,
-lidar, line of sight, collides) run on a compiled copy of the same geometry
+The scene (:class:`~trajext_gym.world.obstacles.Obstacle` list, arena, leader, robot) is a
+pymunk space (``world.space``, built on first use). The per-step queries (sweep, lidar, line of
+sight, collides, the leader's clear-path check) run on a compiled copy of the same geometry
 (:class:`~trajext_gym.world.obstacles.Geometry`); ``*_pymunk`` twins answer the same questions
-with pymunk queries, and the tests check that both agree.
+with pymunk queries, and the tests check that both agree. The leader's clear-path check gives
+pymunk's own verdicts, Chipmunk's blind spot included (a disc moving along a thick segment's
+extension into its rounded end is not a contact for Chipmunk), and asks pymunk itself about the
+legs within 1e-7 m of a contact.
 
 Kinematic bodies do not collide with static shapes in Chipmunk, so nothing here relies on
 contact callbacks: collisions are found with queries.
@@ -20,6 +24,7 @@ import pymunk
 from numpy.typing import ArrayLike, NDArray
 
 from trajext_gym.core.polynomial import PolySegment
+from trajext_gym.world._kernels import CLEAR, UNSURE, thick_segment_verdict
 from trajext_gym.world.config import WorldConfig
 from trajext_gym.world.leader import Leader
 from trajext_gym.world.obstacles import (
@@ -32,6 +37,7 @@ from trajext_gym.world.obstacles import (
     Obstacle,
     add_to_space,
     generate_layout,
+    segment_shapes,
     thick_segment_query,
 )
 
@@ -42,6 +48,8 @@ FloatArray = NDArray[np.float64]
 _SCENE_FILTER = pymunk.ShapeFilter(mask=CAT_OBSTACLE | CAT_WALL)
 _OBSTACLE_FILTER = pymunk.ShapeFilter(mask=CAT_OBSTACLE)
 _START_TRIES = 2000
+#: the compiled leg check's margin [m]: legs decided closer than this to a contact go to pymunk
+_LEG_MARGIN = 1e-7
 
 
 @dataclass(frozen=True)
@@ -96,8 +104,14 @@ class World:
         self._ray_units = np.stack([np.cos(self._ray_angles), np.sin(self._ray_angles)], axis=1)
         self._ray_deltas = cfg.lidar_range * self._ray_units
         self._space: pymunk.Space | None = None
+        self._shape_index_map: dict[pymunk.Shape, int] = {}
+        self._leader_body: pymunk.Body | None = None
+        self._leader_shape: pymunk.Circle | None = None
+        self._robot_body: pymunk.Body | None = None
+        self._robot_shape: pymunk.Circle | None = None
         self._geometry: Geometry | None = None
         self._obstacles: list[Obstacle] = []
+        self._segments = np.zeros((0, 5))  # the scene's pymunk Segment shapes (segment_shapes)
         self._robot_position = np.zeros(2)
         self._dirty = True
         self._leader: Leader | None = None
@@ -159,29 +173,10 @@ class World:
                 )
         leader_pos, heading, robot_pos = self._place(rng, geometry, start, need_robot, need_leader)
 
-        space = pymunk.Space()
-        shapes = add_to_space(space, obstacles, cfg)
-        leader_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-        leader_body.position = (float(leader_pos[0]), float(leader_pos[1]))
-        leader_shape = pymunk.Circle(leader_body, cfg.leader_radius)
-        leader_shape.filter = pymunk.ShapeFilter(categories=CAT_LEADER)
-        robot_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-        robot_body.position = (float(robot_pos[0]), float(robot_pos[1]))
-        robot_shape = pymunk.Circle(robot_body, cfg.robot_radius)
-        robot_shape.filter = pymunk.ShapeFilter(categories=CAT_ROBOT)
-        space.add(leader_body, leader_shape)
-        space.add(robot_body, robot_shape)
-
-        self._space = space
+        self._drop_space()  # the new scene's pymunk space is built on first use (space)
         self._geometry = geometry
         self._obstacles = obstacles
-        # keyed by the shape objects (identity hash), not id(): a deep copy or a pickle of the
-        # world maps its copied shapes consistently (LeaderFollowEnv.get_state)
-        self._shape_index_map: dict[pymunk.Shape, int] = {
-            sh: i - 4 if i >= 4 else ARENA for i, sh in enumerate(shapes)
-        }
-        self._leader_body, self._leader_shape = leader_body, leader_shape
-        self._robot_body, self._robot_shape = robot_body, robot_shape
+        self._segments = segment_shapes(obstacles, cfg)
         self._robot_position = robot_pos.copy()
         leader = Leader(cfg, self._leader_clear)
         leader.reset(leader_pos, heading, rng, time=0.0)
@@ -228,30 +223,24 @@ class World:
 
     def _leader_clear(self, a: FloatArray, b: FloatArray) -> bool:
         """True if the leader's disc grown by its margin moves from ``a`` to ``b`` [m] touching
-        nothing (pymunk thick-segment query; the occupancy grid answers the open cases).
+        nothing, as pymunk's thick-segment query answers it.
 
-        The shortcut only ever answers True where pymunk would: the leg's bounding box stays
-        ``r + 1e-6`` inside the arena walls and no obstacle's bounding circle comes within
-        ``r + 1e-6`` of it, so the leader's paths are unchanged bit for bit.
+        One compiled call decides it (:func:`~trajext_gym.world._kernels.thick_segment_verdict`:
+        Chipmunk's query semantics on the same shapes, with a margin of 1e-7 m); the pymunk
+        query itself answers only the legs within that margin of a contact, so the leader's
+        paths are those of the pymunk query bit for bit.
         """
-        space = self._space
         geom = self._geometry
-        assert space is not None and geom is not None
+        assert geom is not None
         r = self.config.leader_radius + self.config.leader_margin
         ax, ay = float(a[0]), float(a[1])
         bx, by = float(b[0]), float(b[1])
-        x0, x1 = (ax, bx) if ax <= bx else (bx, ax)
-        y0, y1 = (ay, by) if ay <= by else (by, ay)
-        m = r + 1e-6
-        if (
-            x0 >= m
-            and y0 >= m
-            and x1 <= geom.width - m
-            and y1 <= geom.height - m
-            and geom.clear_box(x0, y0, x1, y1, m)
-        ):
-            return True
-        return thick_segment_query(space, (ax, ay), (bx, by), r, _SCENE_FILTER) is None
+        verdict = thick_segment_verdict(
+            *geom._kernel_tables, self._segments, ax, ay, bx, by, r, _LEG_MARGIN
+        )
+        if verdict != UNSURE:
+            return verdict == CLEAR
+        return thick_segment_query(self.space, (ax, ay), (bx, by), r, _SCENE_FILTER) is None
 
     # -- accessors --------------------------------------------------------------------------------
     def _require(self) -> Geometry:
@@ -261,9 +250,17 @@ class World:
 
     @property
     def space(self) -> pymunk.Space:
-        """The pymunk space, with the leader and robot bodies moved to their current positions."""
+        """The pymunk space, with the leader and robot bodies moved to their current positions.
+
+        Built on first use after each :meth:`reset` (the arena walls, the obstacles in list
+        order, the leader, the robot: a fixed insertion order, so a scene is the same space
+        whenever it is built; pymunk issue #181); nothing in a step needs it.
+        """
         self._require()
+        if self._space is None:
+            self._build_space()
         assert self._space is not None and self._leader is not None
+        assert self._leader_body is not None and self._robot_body is not None
         if self._dirty:
             lp = self._leader.position
             self._leader_body.position = (float(lp[0]), float(lp[1]))
@@ -277,6 +274,33 @@ class World:
             self._space.reindex_shapes_for_body(self._robot_body)
             self._dirty = False
         return self._space
+
+    def _build_space(self) -> None:
+        """Build the pymunk space of the current scene (see :attr:`space`)."""
+        cfg = self.config
+        space = pymunk.Space()
+        shapes = add_to_space(space, self._obstacles, cfg)
+        leader_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        leader_shape = pymunk.Circle(leader_body, cfg.leader_radius)
+        leader_shape.filter = pymunk.ShapeFilter(categories=CAT_LEADER)
+        robot_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        robot_shape = pymunk.Circle(robot_body, cfg.robot_radius)
+        robot_shape.filter = pymunk.ShapeFilter(categories=CAT_ROBOT)
+        space.add(leader_body, leader_shape)
+        space.add(robot_body, robot_shape)
+        self._space = space
+        # keyed by the shape objects (identity hash), not id(): a deep copy or a pickle of the
+        # world maps its copied shapes consistently
+        self._shape_index_map = {sh: i - 4 if i >= 4 else ARENA for i, sh in enumerate(shapes)}
+        self._leader_body, self._leader_shape = leader_body, leader_shape
+        self._robot_body, self._robot_shape = robot_body, robot_shape
+        self._dirty = True  # (the bodies are moved to the leader and the robot by space)
+
+    def _drop_space(self) -> None:
+        """Forget the pymunk space (a new scene's is built on first use)."""
+        self._space = None
+        self._shape_index_map = {}
+        self._leader_body = self._leader_shape = self._robot_body = self._robot_shape = None
 
     @property
     def geometry(self) -> Geometry:
