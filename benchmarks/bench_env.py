@@ -432,16 +432,19 @@ def ppo_fps(
             fps[name].append(timesteps / (time.process_time() - t))
             venv.close()
     med = {name: statistics.median(v) for name, v in fps.items()}
-    cart = med["CartPole-v1 DummyVecEnv"]
+    cart = fps["CartPole-v1 DummyVecEnv"]
     print(
         f"SB3 PPO training fps per CPU second, preset ppo.yml ({n} envs, n_steps "
         f"{hp['n_steps']}, batch {hp['batch_size']}, {hp['n_epochs']} epochs; {timesteps} "
-        f"steps; 1 torch thread; median [min, max] of {repeats} interleaved rounds):"
+        f"steps; 1 torch thread; median [min, max] of {repeats} interleaved rounds; the ratio "
+        f"to CartPole-v1 is paired by round, its median [min, max]):"
     )
     for name, v in med.items():
+        ratios = [a / b for a, b in zip(fps[name], cart, strict=True)]
         print(
             f"  {name:44s} {v:8.0f} fps [{min(fps[name]):.0f}, {max(fps[name]):.0f}]"
-            f"  = {v / cart:5.2f} of CartPole-v1's"
+            f"  = {statistics.median(ratios):5.2f} [{min(ratios):.2f}, {max(ratios):.2f}]"
+            f" of CartPole-v1's"
         )
 
 
