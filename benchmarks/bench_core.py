@@ -25,11 +25,16 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+
+# this checkout's package, not an installed one (so a worktree benchmarks its own code)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from trajext_gym.core import INITIAL_SEGMENT, ExtensionSolver, PolySegment
 from trajext_gym.core.solver import _value_row, literal_matrix, literal_next_coeffs

@@ -29,12 +29,17 @@ import cProfile
 import io
 import pstats
 import statistics
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import gymnasium
 import numpy as np
+
+# this checkout's package, not an installed one (so a worktree benchmarks its own code)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import trajext_gym
 
@@ -145,13 +150,13 @@ BREAKDOWN_TARGETS: tuple[tuple[str, str, str, str], ...] = (
         "trajext_gym.envs.leader_follow",
         "LeaderFollowEnv",
         "_drive_and_walk",
-        "motion: robot path, leader's common walk, contact (envs)",
+        "motion: robot path, leader's walk and planning, contact (envs)",
     ),
     (
         "trajext_gym.world.world",
         "World",
         "step_leader",
-        "leader's general advance: planning, leg ends, yielding (world)",
+        "leader's general advance when it yields (world)",
     ),
     (
         "trajext_gym.envs.leader_follow",
@@ -395,15 +400,11 @@ def ppo_fps(
     timesteps: int, repeats: int = 2, env_id: str = "TrajExt/LeaderFollow-v0", seed: int = 0
 ) -> None:
     """SB3 PPO fps with the default preset: native VecEnv vs DummyVecEnv vs CartPole-v1."""
-    import sys
-    from pathlib import Path
-
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from train import _vecnormalize_kwargs, algo_kwargs, make_envs, preset_path, resolve_hyperparams
 
     torch.set_num_threads(1)

@@ -20,10 +20,15 @@ runs this same script against the old code.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
+
+# this checkout's package, not an installed one (so a worktree benchmarks its own code)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from trajext_gym.core import PolySegment
 from trajext_gym.world import World

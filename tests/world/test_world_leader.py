@@ -547,3 +547,34 @@ def test_the_advance_of_a_caller_equals_advance(level: int) -> None:
         ], k
     assert rng_a.bit_generator.state == rng_b.bit_generator.state
     assert min(used.values()) > 0, used
+
+
+@pytest.mark.parametrize("level", [0, 1, 2])
+def test_every_leg_check_of_an_episode_is_pymunks_verdict(
+    level: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every clear-path question the leader asks while walking (planning, reversals, replans
+    away from a robot it yields to) gets the compiled check's answer, and that answer is what
+    pymunk's thick-segment query says."""
+    original = World._leader_clear
+    asked = {"clear": 0, "blocked": 0}
+
+    def checked(self: World, a: np.ndarray, b: np.ndarray) -> bool:
+        verdict = original(self, a, b)
+        r = self.config.leader_radius + self.config.leader_margin
+        space = self._scene_space()  # (also while the leader is placed at reset)
+        pymunk_says = thick_segment_query(space, tuple(a), tuple(b), r, SCENE) is None
+        assert verdict == pymunk_says, (a.tolist(), b.tolist())
+        asked["clear" if verdict else "blocked"] += 1
+        return verdict
+
+    monkeypatch.setattr(World, "_leader_clear", checked)
+    rng = np.random.default_rng(level)
+    for seed in range(3):
+        world = World(level=level)
+        world.reset(np.random.default_rng(seed))
+        for k in range(150):
+            near = k % 5 == 0  # now and then the robot stands in the leader's way: it yields
+            robot = np.repeat((world.leader.position + rng.normal(0, 0.2, 2))[None, :], 20, 0)
+            world.step_leader(2.0, robot_path=robot if near else None)
+    assert asked["clear"] > 50 and (level == 0 or asked["blocked"] > 10), asked

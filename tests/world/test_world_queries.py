@@ -489,3 +489,35 @@ def test_thick_segment_verdict_agrees_with_pymunk(level: int) -> None:
     assert counts[CLEAR] > 100 and counts[BLOCKED] > 100, counts
     assert counts[UNSURE] < 0.05 * sum(counts.values()), counts
     assert blind > 0  # CLEAR where the disc does meet a wall's end: Chipmunk's blind spot
+
+
+def test_pymunk_space_is_built_on_first_use_and_answers_for_the_scene() -> None:
+    """An env's episode never needs pymunk (the leader's leg check is compiled): the space is
+    built only when asked for, with the bodies where the leader and the robot are, and a reset
+    drops it."""
+    import gymnasium as gym
+
+    import trajext_gym  # noqa: F401  (registers the ids)
+
+    env = gym.make("TrajExt/LeaderFollowCluttered-v0")
+    env.reset(seed=3)
+    env.action_space.seed(3)
+    for _ in range(60):
+        _, _, te, tr, _ = env.step(env.action_space.sample())
+        if te or tr:
+            env.reset()
+    world = env.unwrapped.world
+    assert vars(world)["_space"] is None
+    space = world.space
+    assert world.space is space and vars(world)["_space"] is space
+    assert tuple(world._leader_body.position) == tuple(world.leader.position)
+    assert tuple(world._robot_body.position) == tuple(world.robot_position)
+    rng = np.random.default_rng(1)
+    hits = 0
+    for p in rng.uniform(0.0, world.arena, (200, 2)):
+        assert world.collides(p) == world.collides_pymunk(p)
+        hits += world.collides(p)
+    assert 0 < hits < 200
+    env.reset(seed=4)
+    assert vars(world)["_space"] is None and world.space is not space
+    env.close()

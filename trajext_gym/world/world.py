@@ -240,7 +240,8 @@ class World:
         )
         if verdict != UNSURE:
             return verdict == CLEAR
-        return thick_segment_query(self.space, (ax, ay), (bx, by), r, _SCENE_FILTER) is None
+        space = self._scene_space()  # (the leader's first legs are planned at reset)
+        return thick_segment_query(space, (ax, ay), (bx, by), r, _SCENE_FILTER) is None
 
     # -- accessors --------------------------------------------------------------------------------
     def _require(self) -> Geometry:
@@ -257,9 +258,8 @@ class World:
         whenever it is built; pymunk issue #181); nothing in a step needs it.
         """
         self._require()
-        if self._space is None:
-            self._build_space()
-        assert self._space is not None and self._leader is not None
+        space = self._scene_space()
+        assert self._leader is not None
         assert self._leader_body is not None and self._robot_body is not None
         if self._dirty:
             lp = self._leader.position
@@ -270,9 +270,17 @@ class World:
             )
             rp = self._robot_position
             self._robot_body.position = (float(rp[0]), float(rp[1]))
-            self._space.reindex_shapes_for_body(self._leader_body)
-            self._space.reindex_shapes_for_body(self._robot_body)
+            space.reindex_shapes_for_body(self._leader_body)
+            space.reindex_shapes_for_body(self._robot_body)
             self._dirty = False
+        return space
+
+    def _scene_space(self) -> pymunk.Space:
+        """The pymunk space for queries of the static scene (built if needed; the two bodies
+        are not moved: usable while the leader is being placed)."""
+        if self._space is None:
+            self._build_space()
+        assert self._space is not None
         return self._space
 
     def _build_space(self) -> None:
