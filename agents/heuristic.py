@@ -81,13 +81,17 @@ class RandomDesignator(BaseDesignator):
         if not (np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))):
             raise ValueError("random designator needs a bounded action space")
         self.rng = np.random.default_rng(seed)
+        self._low = action_space.low.astype(np.float64)
+        self._span = action_space.high.astype(np.float64) - self._low
 
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:
             self.rng = np.random.default_rng(seed)
 
     def act(self, obs: NDArray[np.floating], env: gym.Env | None = None) -> NDArray[np.float32]:
-        a = self.rng.uniform(self.action_space.low, self.action_space.high)
+        # rng.uniform(low, high) with the same draws and floats (numpy computes low + (high -
+        # low) * u per entry), without its broadcasting cost (~16 µs a call)
+        a = self._low + self._span * self.rng.random(self._low.shape[0])
         return a.astype(np.float32)
 
 

@@ -74,6 +74,12 @@ def test_random_designator_is_reproducible_and_in_space() -> None:
     a.reset(seed=3)
     np.testing.assert_array_equal(a(np.zeros(1)), xs[0])
     assert isinstance(a, agents.Designator)
+    # the draws of numpy's uniform on the space's bounds, bit for bit (an uneven box)
+    box = gym.spaces.Box(np.float32([-1.0, 0.0, -2.0]), np.float32([1.0, 3.0, 0.5]))
+    c, rng = agents.RandomDesignator(box, seed=9), np.random.default_rng(9)
+    for _ in range(100):
+        want = rng.uniform(box.low, box.high).astype(np.float32)
+        assert c(np.zeros(1)).tobytes() == want.tobytes()
 
 
 # -- seeds ------------------------------------------------------------------------------------
