@@ -559,12 +559,12 @@ def test_every_leg_check_of_an_episode_is_pymunks_verdict(
     original = World._leader_clear
     asked = {"clear": 0, "blocked": 0}
 
-    def checked(self: World, a: np.ndarray, b: np.ndarray) -> bool:
+    def checked(self: World, a: tuple[float, float], b: tuple[float, float]) -> bool:
         verdict = original(self, a, b)
         r = self.config.leader_radius + self.config.leader_margin
         space = self._scene_space()  # (also while the leader is placed at reset)
         pymunk_says = thick_segment_query(space, tuple(a), tuple(b), r, SCENE) is None
-        assert verdict == pymunk_says, (a.tolist(), b.tolist())
+        assert verdict == pymunk_says, (a, b)
         asked["clear" if verdict else "blocked"] += 1
         return verdict
 

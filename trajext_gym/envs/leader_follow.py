@@ -491,8 +491,6 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         codec = self.codec  # (its encoding kernel's tables, for sense_and_encode)
         self._codec_tables = (codec._start, codec._scale, codec._bounds)
         self._action_shape = (cfg.action_dim,)
-        # (geometry, pristine copy of the world's pymunk scene) shared by the snapshots of one
-        # scene (see get_state); not episode state
         # per-episode state (_EPISODE_ATTRS; set by reset)
         self._heading = 0.0  # heading of the robot frame [rad]
         self._pos = np.zeros(2)  # robot position and velocity at the decision time
@@ -740,10 +738,9 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         w = self.world
         wv = vars(w)
         memo = self._shared_memo(self.world, ext)
-        scene = {a: wv[a] for a in _SCENE_ATTRS}
-        for value in scene.values():
-            if value is not None:
-                memo[id(value)] = type(value)() if isinstance(value, dict) else None
+        for a in _SCENE_ATTRS:  # (the snapshot's world builds its own space when asked)
+            if wv[a] is not None:
+                memo[id(wv[a])] = {} if isinstance(wv[a], dict) else None
         rng = self._np_random  # (the leader's generator too: the same object)
         assert rng is not None
         memo[id(rng)] = _copy_generator(rng)

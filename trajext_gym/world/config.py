@@ -21,7 +21,7 @@ __all__ = ["LEADER_MODELS", "MAX_ARENA_SIZE", "OBSTACLE_KINDS", "WorldConfig"]
 LEADER_MODELS: tuple[str, ...] = ("walk", "stop_and_go", "reversal")
 #: Obstacle kinds, in the order of ``WorldConfig.obstacle_kind_probs``.
 OBSTACLE_KINDS: tuple[str, ...] = ("box", "wall", "circle")
-#: Largest accepted arena side [m] (the occupancy grid has 0.5 m cells: 200 x 200 at most).
+#: Largest accepted arena side [m].
 MAX_ARENA_SIZE = 100.0
 
 

@@ -115,7 +115,7 @@ class Leader:
         config: the world configuration (speeds, turn limit, leg lengths, pauses, model mix).
         clear_path: ``clear_path(a, b) -> bool``, True when a disc of radius
             ``leader_radius + leader_margin`` can move straight from ``a`` to ``b`` [m]
-            (``(2,)`` arrays); not asked about legs ending past an arena wall.
+            (``(x, y)`` tuples of floats); not asked about legs ending past an arena wall.
 
     State (after :meth:`reset`): :attr:`time` [s], :attr:`position` [m], :attr:`velocity`
     [m/s], :attr:`heading` [rad] (of the last moving leg while standing), :attr:`is_standing`,
@@ -124,7 +124,9 @@ class Leader:
     """
 
     def __init__(
-        self, config: WorldConfig, clear_path: Callable[[FloatArray, FloatArray], bool]
+        self,
+        config: WorldConfig,
+        clear_path: Callable[[tuple[float, float], tuple[float, float]], bool],
     ) -> None:
         self.config = config
         self._clear = clear_path
@@ -871,7 +873,7 @@ class Leader:
         lo = self._wall_lo
         if ex < lo or ey < lo or ex > self._wall_x or ey > self._wall_y:
             return False
-        if not self._clear(np.array(p0), np.array((ex, ey))):
+        if not self._clear(p0, (ex, ey)):
             return False
         self._add_leg(length / speed, (speed * c, speed * s), kind, model)
         return True

@@ -349,8 +349,7 @@ class Geometry:
     Queries use the edge/disc primitives described in the module docstring, through the kernels
     of :mod:`trajext_gym.world._kernels` (table layouts documented there), one kernel call per
     query. The arena boundary ``[0, W] x [0, H]`` enters :meth:`lidar` as its four inner faces,
-    :meth:`clearance` analytically and the sweep on its samples (convex arena). The occupancy
-    grid (:meth:`clear_box`) serves the leader's leg check.
+    :meth:`clearance` analytically and the sweep on its samples (convex arena).
     """
 
     def __init__(
@@ -358,20 +357,9 @@ class Geometry:
         obstacles: list[Obstacle],
         width: float,
         height: float,
-        grid_margin: float = 0.5,
-        grid_cell: float = 0.5,
     ) -> None:
         self.width = float(width)
         self.height = float(height)
-        if not (
-            math.isfinite(grid_margin)
-            and grid_margin >= 0.0
-            and math.isfinite(grid_cell)
-            and grid_cell > 0.0
-        ):
-            raise ValueError(
-                f"grid_margin must be finite >= 0 and grid_cell finite > 0, got {grid_margin}, {grid_cell}"
-            )
         self.kinds: tuple[str, ...] = tuple(ob.kind for ob in obstacles)
         obs: list[list[float]] = []
         edges: list[list[float]] = []
@@ -405,7 +393,6 @@ class Geometry:
         self._discs = np.ascontiguousarray(np.asarray(discs, dtype=np.float64).reshape(-1, 6))
         self.bound_c = np.asarray([ob.center for ob in obstacles], dtype=np.float64).reshape(-1, 2)
         self.bound_r = np.asarray([ob.bounding_radius for ob in obstacles], dtype=np.float64)
-        self._build_grid(obstacles, float(grid_margin), float(grid_cell))
 
     @staticmethod
     def _edge_row(a: FloatArray, b: FloatArray, r: float, idx: int) -> list[float]:
@@ -433,64 +420,6 @@ class Geometry:
     @property
     def n_obstacles(self) -> int:
         return len(self.kinds)
-
-    def _build_grid(self, obstacles: list[Obstacle], margin: float, cell: float) -> None:
-        """Occupancy grid of the obstacles' bounding circles grown by ``margin`` [m], as a summed
-        area table (nested lists), for :meth:`clear_box`.
-
-        Cell ``(i, j)`` covers ``[i cell, (i+1) cell) x [j cell, (j+1) cell)``, the border cells
-        extended to infinity (a query beyond the arena lands in them, its coordinates clamped);
-        it counts the grown circles that meet it (exact circle-rectangle test, each rectangle
-        padded by 1e-9 m against rounding in the query's cell index).
-        """
-        self._grid_margin = margin
-        self._grid_inv = 1.0 / cell
-        nx = max(1, math.ceil(self.width / cell))
-        ny = max(1, math.ceil(self.height / cell))
-        self._grid_n = (nx, ny)
-        self._grid_last = (nx - 1, ny - 1)
-        table = np.zeros((nx + 1, ny + 1), dtype=np.int64)
-        if obstacles:
-            pad = 1e-9 * (1.0 + max(self.width, self.height))
-            c = self.bound_c
-            reach = self.bound_r + margin + pad
-            edges = []
-            for n in (nx, ny):
-                lo = np.arange(n, dtype=np.float64) * cell - pad
-                hi = lo + cell + 2.0 * pad
-                lo[0], hi[-1] = -np.inf, np.inf
-                edges.append((lo, hi))
-            (xlo, xhi), (ylo, yhi) = edges
-            gx = np.maximum(
-                np.maximum(xlo[None, :] - c[:, 0:1], c[:, 0:1] - xhi[None, :]), 0.0
-            )  # (n_obs, nx)
-            gy = np.maximum(
-                np.maximum(ylo[None, :] - c[:, 1:2], c[:, 1:2] - yhi[None, :]), 0.0
-            )  # (n_obs, ny)
-            meets = gx[:, :, None] ** 2 + gy[:, None, :] ** 2 <= (reach * reach)[:, None, None]
-            counts = meets.sum(axis=0)
-            table[1:, 1:] = counts.cumsum(axis=0).cumsum(axis=1)
-        self._grid_sat: list[list[int]] = table.tolist()
-
-    def clear_box(self, x0: float, y0: float, x1: float, y1: float, margin: float) -> bool:
-        """True when provably no obstacle's bounding circle comes within ``margin`` [m] of the box
-        ``[x0, x1] x [y0, y1]``; False means "maybe".
-
-        Pure Python, O(1): four look-ups in the summed-area table of the occupancy grid. Always
-        False when ``margin`` exceeds the grid's margin or a bound is not finite.
-        """
-        if margin > self._grid_margin or not math.isfinite(x0 + y0 + x1 + y1):
-            return False
-        # cell indices clamped to the grid (coordinates beyond the arena land in the border cells)
-        inv = self._grid_inv
-        nxm, nym = self._grid_last
-        i0 = min(int(x0 * inv), nxm) if x0 > 0.0 else 0
-        i1 = min(int(x1 * inv), nxm) + 1 if x1 > 0.0 else 1
-        j0 = min(int(y0 * inv), nym) if y0 > 0.0 else 0
-        j1 = min(int(y1 * inv), nym) + 1 if y1 > 0.0 else 1
-        t = self._grid_sat
-        r0, r1 = t[i0], t[i1]
-        return r1[j1] - r0[j1] - r1[j0] + r0[j0] == 0
 
     # -- queries (one kernel call each) -------------------------------------------------------
     def clearance(

@@ -152,16 +152,7 @@ class World:
                     raise ValueError(
                         f"obstacles[{i}] has a non-finite centre/angle or a size <= 0: {ob!r}"
                     )
-        # the grid margin covers the sweep's inflated robot radius and the leader's margin, so
-        # clear sweeps skip the arrays and open leader legs skip pymunk
-        geometry = Geometry(
-            obstacles,
-            cfg.arena_width,
-            cfg.arena_height,
-            grid_margin=max(
-                cfg.robot_radius + cfg.sweep_tolerance, cfg.leader_radius + cfg.leader_margin + 1e-6
-            ),
-        )
+        geometry = Geometry(obstacles, cfg.arena_width, cfg.arena_height)
         need_robot = cfg.robot_radius + cfg.robot_start_clearance
         need_leader = cfg.leader_radius + cfg.leader_margin + 1e-6
         if start is not None:
@@ -221,7 +212,7 @@ class World:
             "lower robot_start_clearance/robot_start_distance or the obstacle count"
         )
 
-    def _leader_clear(self, a: FloatArray, b: FloatArray) -> bool:
+    def _leader_clear(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
         """True if the leader's disc grown by its margin moves from ``a`` to ``b`` [m] touching
         nothing, as pymunk's thick-segment query answers it.
 
@@ -233,8 +224,8 @@ class World:
         geom = self._geometry
         assert geom is not None
         r = self.config.leader_radius + self.config.leader_margin
-        ax, ay = float(a[0]), float(a[1])
-        bx, by = float(b[0]), float(b[1])
+        ax, ay = a
+        bx, by = b
         verdict = thick_segment_verdict(
             *geom._kernel_tables, self._segments, ax, ay, bx, by, r, _LEG_MARGIN
         )
