@@ -10,7 +10,13 @@ import pytest
 
 from trajext_gym.envs import LeaderFollowEnv
 from trajext_gym.envs.config import LeaderFollowConfig, RewardWeights
-from trajext_gym.envs.reward import REWARD_TERMS, unweighted_terms, weighted_terms
+from trajext_gym.envs.reward import (
+    REWARD_TERMS,
+    step_terms,
+    unweighted_terms,
+    weight_values,
+    weighted_terms,
+)
 
 CFG = LeaderFollowConfig()
 
@@ -104,3 +110,30 @@ def test_the_alive_invariant_names_every_per_step_penalty() -> None:
         ValueError, match=r"reward\.rejection \+ reward\.stop \+ reward\.smoothness"
     ):
         RewardWeights(alive=0.1, rejection=0.1, stop=0.1, smoothness=0.0)
+
+
+def test_the_steps_one_pass_terms_are_the_weighted_unweighted_terms_bit_for_bit() -> None:
+    """The env's step calls ``step_terms`` with the weights as a tuple; it must give exactly
+    ``weighted_terms(unweighted_terms(...))`` (the documented definition)."""
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        weights = {f.name: float(rng.uniform(0.0, 5.0)) for f in fields(RewardWeights)}
+        weights["alive"] += 15.0  # (the validated invariant: alive >= the penalties' sum)
+        w = RewardWeights(**weights)
+        cfg = LeaderFollowConfig(reward=w, track_sigma=float(rng.uniform(0.1, 2.0)))
+        flags = rng.random(5) < 0.5
+        facts: dict[str, Any] = dict(
+            distance=float(rng.uniform(0.0, 8.0)),
+            rejected=bool(flags[0]),
+            at_rest=bool(flags[1]),
+            leader_standing=bool(flags[2]),
+            accel_jump=float(rng.uniform(0.0, 1.0)) * (rng.random() < 0.7),
+            collision=bool(flags[3]),
+            leader_lost=bool(flags[4]),
+        )
+        want = weighted_terms(unweighted_terms(cfg, **facts), w)
+        got = step_terms(cfg, weight_values(w), *facts.values())
+        assert list(got) == list(want) == list(REWARD_TERMS)
+        assert [np.float64(v).tobytes() for v in got.values()] == [
+            np.float64(v).tobytes() for v in want.values()
+        ]

@@ -197,6 +197,7 @@ def test_snapshot_covers_every_episode_attribute() -> None:
         "restrictions",
         "solver",
         "spec",
+        "_weights",  # the reward weights of the config
         "world",
     }
     covered = {*_EPISODE_ATTRS, "_ext", "_np_random", "_np_random_seed"}

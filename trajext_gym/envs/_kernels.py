@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from trajext_gym._jit import njit
+from trajext_gym._pymath import py_hypot
 from trajext_gym.core._check_kernel import check_one
 from trajext_gym.core.polynomial import _held_path_kernel
 from trajext_gym.core.restrictions import LIMIT_NAMES
@@ -173,12 +174,16 @@ def drive_and_walk(
     i: int,
     one_leg: bool,
     reach2: float,
-) -> tuple[FloatArray, FloatArray, FloatArray, int, bool]:
-    """``(robot (n, 2), velocity (2,), leader (n, 2), k0, contact)`` of ``n`` substeps from
-    ``t_prev`` (times ``sub * (j + 1) + t_prev``, the last exactly ``t_prev + n * sub``).
+    heading: float,
+    heading_speed: float,
+) -> tuple[FloatArray, FloatArray, float, FloatArray, int, bool]:
+    """``(robot (n, 2), velocity (2,), heading, leader (n, 2), k0, contact)`` of ``n`` substeps
+    from ``t_prev`` (times ``sub * (j + 1) + t_prev``, the last exactly ``t_prev + n * sub``).
 
     The robot drives ``coeffs`` (from ``seg_t0``, held at its end after ``seg_t_end``; no rows:
-    it stands at ``(hold_x, hold_y)``), its velocity taken at ``t_velocity``. The leader walks
+    it stands at ``(hold_x, hold_y)``), its velocity taken at ``t_velocity``; its heading
+    becomes the velocity's direction if its speed (``math.hypot``'s float) exceeds
+    ``heading_speed``, else stays ``heading``. The leader walks
     its leg rows ``legs`` (``[t0, px, py, vx, vy]``): leg ``i`` alone if ``one_leg``, as
     ``Leader.advance`` does (the arguments from ``t_prev`` on are those
     ``Leader._walk_ahead`` returns); ``k0`` is the first substep within ``reach2`` (squared
@@ -204,18 +209,18 @@ def drive_and_walk(
     contact = False
     if k0 == -1:
         contact = min_dist2_at_most(robot, leader, contact2)
-    return robot, vel, leader, k0, contact
+    if py_hypot(vel[0], vel[1]) > heading_speed:
+        heading = math.atan2(vel[1], vel[0])
+    return robot, vel, heading, leader, k0, contact
 
 
 @njit
 def sense_and_encode(
-    px: float,
-    py: float,
-    lx: float,
-    ly: float,
-    lvx: float,
-    lvy: float,
-    in_range: bool,
+    robot: FloatArray,
+    velocity: FloatArray,
+    leader: FloatArray,
+    leader_velocity: FloatArray,
+    sight_range: float,
     c: float,
     s: float,
     obs: FloatArray,
@@ -229,36 +234,34 @@ def sense_and_encode(
     start: NDArray[np.intp],
     scale: FloatArray,
     bounds: FloatArray,
-    vx: float,
-    vy: float,
     ax: float,
     ay: float,
-    seen_x: float,
-    seen_y: float,
-    seen_vx: float,
-    seen_vy: float,
+    seen: FloatArray,
+    seen_velocity: FloatArray,
     seen_age: float,
     stopped: float,
     time_to_stop: float,
     prev_rejected: float,
     prev_action: FloatArray,
     waypoints: FloatArray,
-) -> tuple[bool, FloatArray]:
-    """``(visible, lidar ranges)`` of the robot at ``(px, py)`` heading ``(c, s)`` (cosine,
-    sine), and its observation into ``o`` (float32).
+) -> tuple[float, bool, FloatArray]:
+    """``(distance to the leader, visible, lidar ranges)`` of the robot at ``robot (2,)``
+    heading ``(c, s)`` (cosine, sine), and its observation into ``o`` (float32).
 
-    The leader at ``(lx, ly)`` with velocity ``(lvx, lvy)`` is visible when ``in_range`` (its
-    distance is within the sight range) and the segment to it is clear. The observation then
-    holds the leader as seen now (age 0), else as last seen (``seen_*``, ``seen_age`` s ago);
-    ``(vx, vy)`` is the robot's velocity, ``(ax, ay)`` the anchor, both world frame; the flags
-    and ``time_to_stop`` as ``ObservationCodec.encode`` takes them.
+    The distance is ``math.hypot``'s float (:func:`~trajext_gym._pymath.py_hypot`). The leader
+    at ``leader (2,)`` with velocity ``leader_velocity`` is visible when its distance is within
+    ``sight_range`` and the segment to it is clear. The observation then holds the leader as
+    seen now (age 0), else as last seen (``seen``, ``seen_velocity``, ``seen_age`` s ago);
+    ``velocity`` is the robot's, ``(ax, ay)`` the anchor, all world frame; the flags and
+    ``time_to_stop`` as ``ObservationCodec.encode`` takes them.
     """
-    visible = in_range and segment_clear(obs, edges, discs, px, py, lx, ly)
+    px, py, lx, ly = robot[0], robot[1], leader[0], leader[1]
+    distance = py_hypot(lx - px, ly - py)
+    visible = distance <= sight_range and segment_clear(obs, edges, discs, px, py, lx, ly)
     ranges = lidar(obs, edges, discs, px, py, c, s, units, length, width, height)
-    if visible:
-        sx, sy, svx, svy, age = lx, ly, lvx, lvy, 0.0
-    else:
-        sx, sy, svx, svy, age = seen_x, seen_y, seen_vx, seen_vy, seen_age
+    sight, sight_velocity, age = (
+        (leader, leader_velocity, 0.0) if visible else (seen, seen_velocity, seen_age)
+    )
     _encode_kernel(
         o,
         start,
@@ -266,14 +269,14 @@ def sense_and_encode(
         bounds,
         c,
         s,
-        vx,
-        vy,
+        velocity[0],
+        velocity[1],
         ax - px,
         ay - py,
-        sx - px,
-        sy - py,
-        svx,
-        svy,
+        sight[0] - px,
+        sight[1] - py,
+        sight_velocity[0],
+        sight_velocity[1],
         1.0 if visible else 0.0,
         age,
         stopped,
@@ -283,4 +286,4 @@ def sense_and_encode(
         prev_action,
         waypoints,
     )
-    return visible, ranges
+    return distance, visible, ranges

@@ -34,7 +34,7 @@ from trajext_gym.envs._kernels import (
 from trajext_gym.envs.config import LeaderFollowConfig
 from trajext_gym.envs.observation import ObservationCodec
 from trajext_gym.envs.render import Renderer
-from trajext_gym.envs.reward import REWARD_TERMS, unweighted_terms, weighted_terms
+from trajext_gym.envs.reward import REWARD_TERMS, step_terms, weight_values
 from trajext_gym.world.obstacles import Geometry
 from trajext_gym.world.world import SweepHit, World
 
@@ -491,6 +491,7 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         codec = self.codec  # (its encoding kernel's tables, for sense_and_encode)
         self._codec_tables = (codec._start, codec._scale, codec._bounds)
         self._action_shape = (cfg.action_dim,)
+        self._weights = weight_values(cfg.reward)  # (the reward's, in the order of REWARD_TERMS)
         # per-episode state (_EPISODE_ATTRS; set by reset)
         self._heading = 0.0  # heading of the robot frame [rad]
         self._pos = np.zeros(2)  # robot position and velocity at the decision time
@@ -562,7 +563,6 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         ext = self._require()
         t0 = ext.t
         waypoint, candidate, reason, violations, jump = self._designate(ext, a)
-        accepted = reason in ACCEPTED_REASONS
         rejected = reason == "rejected"  # (a NONE or coasting rejects nothing)
         collision_with = self._drive_and_walk(ext, t0)
         action = np.array(a)
@@ -570,22 +570,22 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         rewards = self._reward_terms(distance, rejected, jump, collision_with != "", lost)
         self._err_sum += abs(distance - self.config.follow_distance)
         self._n_steps += 1
-        self._last_step = LastStep(
-            action=action,
-            waypoint=np.array(waypoint),
-            accepted=accepted,
-            rejected=rejected,
-            failed_checks=violations if rejected else (),
-            rejected_segment=candidate if rejected else None,
-            voluntary_stop=reason == "none",
-            coasting=reason == "coasting",
-            collision_with=collision_with,
-            distance_to_leader=distance,
-            leader_visible=visible,
-            leader_lost=lost,
-            leader_seen_position=self._seen_position,
-            lidar=lidar,
-            rewards=rewards,
+        self._last_step = LastStep(  # (positional, in the fields' order: a third of the cost)
+            action,
+            np.array(waypoint),
+            reason in ACCEPTED_REASONS,  # accepted
+            rejected,
+            violations if rejected else (),  # failed_checks
+            candidate if rejected else None,  # rejected_segment
+            reason == "none",  # voluntary_stop
+            reason == "coasting",  # coasting
+            collision_with,
+            distance,  # distance_to_leader
+            visible,  # leader_visible
+            lost,  # leader_lost
+            self._seen_position,  # leader_seen_position
+            lidar,
+            rewards,
         )
         return obs, sum(rewards.values()), self._last_step.terminated, False, self._info()
 
@@ -919,7 +919,7 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         t_prev, sub, n, legs, i, one_leg, reach2 = world.leader._walk_ahead(cfg.dt, rng)
         seg = ext.current_segment
         hx, hy = ext.stop_point
-        robot_path, velocity, leader_path, k0, contact = drive_and_walk(
+        robot_path, velocity, heading, leader_path, k0, contact = drive_and_walk(
             self._no_coeffs if seg is None else seg.coeffs,
             0.0 if seg is None else seg.t0,
             0.0 if seg is None else seg.t_end,
@@ -934,6 +934,8 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             i,
             one_leg,
             reach2,
+            self._heading,
+            _HEADING_SPEED,
         )
         if k0 == -1:
             world._leader_walked(rng, t_prev, leader_path, one_leg)
@@ -947,10 +949,7 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             if hit is not None:
                 collision_with, end = hit.what, hit.point
         world._put_robot(end)  # (a point of the driven path: finite float64)
-        self._pos, self._vel = end.copy(), velocity
-        vx, vy = velocity.tolist()
-        if math.hypot(vx, vy) > _HEADING_SPEED:
-            self._heading = math.atan2(vy, vx)
+        self._pos, self._vel, self._heading = end.copy(), velocity, heading
         return collision_with
 
     def _sense(
@@ -961,33 +960,24 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         [m])``, ``action`` and ``rejected`` being this step's (the observation's previous
         action); remembers where (and when) the leader was last seen.
 
-        The line of sight, the lidar and the encoding are one compiled call
+        The distance, the line of sight, the lidar and the encoding are one compiled call
         (:func:`~trajext_gym.envs._kernels.sense_and_encode`: the world's queries and the
         codec's kernel on the floats :meth:`_observe` gives them).
         """
         cfg, leader = self.config, self.world.leader
         t = ext.t
         lp, lv = leader.position, leader.velocity
-        px, py = self._pos.tolist()
-        lx, ly = lp.tolist()
-        lvx, lvy = lv.tolist()
-        distance = math.hypot(lx - px, ly - py)
         heading = self._heading
-        vx, vy = self._vel.tolist()
         ax, ay = ext.stop_point
-        sx, sy = self._seen_position.tolist()
-        svx, svy = self._seen_velocity.tolist()
         start, scale, bounds = self._codec_tables
         tables, edges, discs, rays, length, width, height = self._scene_args()[1]
         obs = np.empty(self.codec.size, dtype=np.float32)
-        visible, lidar = sense_and_encode(
-            px,
-            py,
-            lx,
-            ly,
-            lvx,
-            lvy,
-            distance <= cfg.sight_range,
+        distance, visible, lidar = sense_and_encode(
+            self._pos,
+            self._vel,
+            lp,
+            lv,
+            cfg.sight_range,
             math.cos(heading),
             math.sin(heading),
             tables,
@@ -1001,14 +991,10 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             start,
             scale,
             bounds,
-            vx,
-            vy,
             ax,
             ay,
-            sx,
-            sy,
-            svx,
-            svy,
+            self._seen_position,
+            self._seen_velocity,
             t - self._seen_time,
             1.0 if ext.state is ExtenderState.STOP else 0.0,
             max(0.0, ext.stop_time - t),
@@ -1027,17 +1013,17 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self, distance: float, rejected: bool, jump: float, collision: bool, lost: bool
     ) -> dict[str, float]:
         """The weighted reward terms of the step (``info["rewards"]``; see ``reward.py``)."""
-        terms = unweighted_terms(
+        return step_terms(
             self.config,
-            distance=distance,
-            rejected=rejected,
-            at_rest=self._require().at_rest,
-            leader_standing=bool(self.world.leader.is_standing),
-            accel_jump=jump,
-            collision=collision,
-            leader_lost=lost,
+            self._weights,
+            distance,
+            rejected,
+            self._require().at_rest,
+            self.world.leader.is_standing,
+            jump,
+            collision,
+            lost,
         )
-        return weighted_terms(terms, self.config.reward)
 
     def _reset_record(self, lidar: FloatArray) -> LastStep:
         """The neutral :class:`LastStep` of a reset: nothing designated, the leader in sight."""

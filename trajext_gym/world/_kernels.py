@@ -1,4 +1,5 @@
-"""Compiled kernels of the world's geometric queries (lidar, line of sight, sweep, clearance).
+"""Compiled kernels of the world's geometric queries (lidar, line of sight, sweep, clearance)
+and of the layout generator's greedy scan.
 
 One kernel call per query; the tables they read are built by
 :class:`~trajext_gym.world.obstacles.Geometry` (layouts documented there):
@@ -24,10 +25,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from trajext_gym._jit import njit
+from trajext_gym._pymath import py_hypot
 
 __all__ = [
+    "accept_greedy",
     "cast_obstacle",
     "chords",
     "clearance",
@@ -40,6 +44,10 @@ __all__ = [
 ]
 
 _INF = math.inf
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
 
 
 @njit
@@ -586,3 +594,35 @@ def sweep(
             p_out[k, 1] = pts[k, n, 1]
         what[k] = w
     return t_out, p_out, what
+
+
+@njit
+def accept_greedy(
+    xs: FloatArray,
+    ys: FloatArray,
+    rb: FloatArray,
+    fits: BoolArray,
+    gap: float,
+    accepted: IntArray,
+) -> int:
+    """The layout generator's greedy scan: candidate j (in order, if ``fits[j]``) is accepted
+    when its distance to every accepted i, ``math.hypot`` as CPython computes it
+    (:func:`~trajext_gym._pymath.py_hypot`), is >= ``(rb[j] + gap) + rb[i]``; the indices go
+    into ``accepted`` until it is full. Returns how many were accepted."""
+    k = 0
+    for j in range(xs.shape[0]):
+        if k >= accepted.shape[0]:
+            break
+        if not fits[j]:
+            continue
+        x, y, rgj = xs[j], ys[j], rb[j] + gap
+        clear = True
+        for c in range(k):
+            i = accepted[c]
+            if py_hypot(x - xs[i], y - ys[i]) < rgj + rb[i]:
+                clear = False
+                break
+        if clear:
+            accepted[k] = j
+            k += 1
+    return k

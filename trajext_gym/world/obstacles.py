@@ -173,73 +173,16 @@ def generate_layout(config: WorldConfig, rng: np.random.Generator) -> list[Obsta
     ]
 
 
-_CHUNK = 128
-_SURE = 1e-9  # relative margin on squared distances: outside it numpy decides, inside math.hypot
-
-
 def _accept_greedy(
     xs: FloatArray, ys: FloatArray, rb: FloatArray, fits: NDArray[np.bool_], gap: float, wanted: int
 ) -> list[int]:
-    """Indices accepted by the greedy scan of :func:`generate_layout`, in order.
-
-    The scan accepts candidate j (if it ``fits``) when ``math.hypot(x_j - x_i, y_j - y_i) >=
-    (rb_j + gap) + rb_i`` for every accepted i, until ``wanted`` are accepted. Vectorised by
-    chunks of candidates against the obstacles accepted before the chunk: squared distances
-    settle every pair farther than a relative margin from the threshold; the few pairs within it,
-    and the pairs with obstacles accepted inside the chunk, are decided by ``math.hypot`` exactly
-    as the scan does, so the layout is the same bit for bit.
-    """
-    rg = rb + gap
-    cand = np.flatnonzero(fits)
-    acc: list[int] = []
-    ax = np.empty(wanted)
-    ay = np.empty(wanted)
-    ar = np.empty(wanted)
-    hypot = math.hypot
-    start, size = 0, 8
-    while start < cand.shape[0]:
-        # small chunks first (most obstacles are accepted early, pairs inside a chunk are scalar)
-        ch = cand[start : start + size]
-        start += size
-        size = min(2 * size, _CHUNK)
-        m0 = len(acc)
-        cx, cy, crg = xs[ch], ys[ch], rg[ch]
-        maybe: np.ndarray
-        unsure: list[bool]
-        if m0:
-            dx = cx[:, None] - ax[:m0]
-            dy = cy[:, None] - ay[:m0]
-            d2 = dx * dx + dy * dy
-            lim = crg[:, None] + ar[:m0]
-            lim2 = lim * lim
-            sure = d2 < lim2 * (1.0 - _SURE)
-            maybe = (d2 <= lim2 * (1.0 + _SURE)) & ~sure
-            survivors = np.flatnonzero(~sure.any(axis=1)).tolist()
-            unsure = np.asarray(maybe.any(axis=1)).tolist()
-        else:
-            survivors = list(range(ch.shape[0]))
-            unsure = [False] * ch.shape[0]
-        for i in survivors:
-            j, x, y, rgj = int(ch[i]), float(cx[i]), float(cy[i]), float(crg[i])
-            clash = False
-            if unsure[i]:
-                for c in np.flatnonzero(maybe[i]).tolist():
-                    if hypot(x - float(ax[c]), y - float(ay[c])) < rgj + float(ar[c]):
-                        clash = True
-                        break
-            if not clash:
-                for c in range(m0, len(acc)):
-                    if hypot(x - float(ax[c]), y - float(ay[c])) < rgj + float(ar[c]):
-                        clash = True
-                        break
-            if clash:
-                continue
-            k = len(acc)
-            acc.append(j)
-            ax[k], ay[k], ar[k] = x, y, float(rb[j])
-            if k + 1 >= wanted:
-                return acc
-    return acc
+    """Indices accepted by the greedy scan of :func:`generate_layout`, in order: candidate j
+    (if it ``fits``) is accepted when ``math.hypot(x_j - x_i, y_j - y_i) >= (rb_j + gap) + rb_i``
+    for every accepted i, until ``wanted`` are accepted (one compiled call,
+    :func:`~trajext_gym.world._kernels.accept_greedy`, whose distance is ``math.hypot``'s float)."""
+    accepted = np.empty(wanted, dtype=np.int64)
+    k = _kernels.accept_greedy(xs, ys, rb, fits, gap, accepted)
+    return accepted[:k].tolist()
 
 
 def add_to_space(
