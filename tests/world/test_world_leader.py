@@ -1,5 +1,6 @@
 """The leader: obstacle-free, in the arena, below max speed; pauses and reversals happen."""
 
+import copy
 import itertools
 import math
 from collections.abc import Callable
@@ -9,6 +10,8 @@ import pymunk
 import pytest
 
 from trajext_gym.world import World
+from trajext_gym.world._planner_kernel import P
+from trajext_gym.world.leader import Leader
 from trajext_gym.world.obstacles import CAT_OBSTACLE, CAT_WALL, thick_segment_query
 
 SCENE = pymunk.ShapeFilter(mask=CAT_OBSTACLE | CAT_WALL)
@@ -319,6 +322,7 @@ def test_the_wall_shortcut_changes_no_leg(level: int) -> None:
             return clear(a, b)
 
         leader._clear = counted
+        leader._leg_check = None  # (the Python planner: it asks clear_path)
         if not shortcut:
             leader._wall_lo, leader._wall_x, leader._wall_y = -np.inf, np.inf, np.inf
         pos = np.concatenate([world.step_leader(2.0)[1] for _ in range(300)])
@@ -494,7 +498,6 @@ def test_resample_stores_the_generator_and_validates() -> None:
         world.leader.resample(p, np.zeros(2), 3)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="heading"):
         world.leader.resample(p, np.zeros(2), rng, heading=math.nan)
-    from trajext_gym.world.leader import Leader
 
     fresh = Leader(world.config, lambda a, b: True)
     with pytest.raises(ValueError, match="before reset"):
@@ -569,6 +572,7 @@ def test_every_leg_check_of_an_episode_is_pymunks_verdict(
         return verdict
 
     monkeypatch.setattr(World, "_leader_clear", checked)
+    monkeypatch.setattr(Leader, "_plan_compiled", lambda self, t: False)  # (asks clear_path)
     rng = np.random.default_rng(level)
     for seed in range(3):
         world = World(level=level)
@@ -578,3 +582,102 @@ def test_every_leg_check_of_an_episode_is_pymunks_verdict(
             robot = np.repeat((world.leader.position + rng.normal(0, 0.2, 2))[None, :], 20, 0)
             world.step_leader(2.0, robot_path=robot if near else None)
     assert asked["clear"] > 50 and (level == 0 or asked["blocked"] > 10), asked
+
+
+def _leader_record(leader: Leader) -> tuple[object, ...]:
+    """Everything a plan consists of, and the generator's state."""
+    assert leader._rng is not None
+    return (
+        leader._leg_lists(),
+        leader._legs_rows().tobytes(),
+        leader._end_pos,
+        leader._end_t,
+        leader._heading,
+        leader._last_move,
+        leader._rng.bit_generator.state,
+        leader.position.tobytes(),
+        leader.time,
+    )
+
+
+@pytest.mark.parametrize(
+    "level, probs, mix",
+    [
+        (0, (0.6, 0.25, 0.15), "per_leg"),
+        (1, (0.6, 0.25, 0.15), "per_leg"),
+        (2, (0.6, 0.25, 0.15), "per_leg"),
+        (2, (0.0, 0.0, 1.0), "per_episode"),
+        (2, (0.0, 1.0, 0.0), "per_leg"),
+    ],
+)
+def test_the_compiled_planner_plans_the_python_planners_legs(
+    level: int, probs: tuple[float, float, float], mix: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The same legs, floats and draws, whether planned by the compiled pass or in Python:
+    walking episodes with yields and replans away from the robot, and resampled leaders."""
+    counts = {"compiled": 0, "python": 0}
+    compiled = Leader._plan_compiled
+
+    def counting(self: Leader, t: float) -> bool:
+        done = compiled(self, t)
+        counts["compiled" if done else "python"] += 1
+        return done
+
+    monkeypatch.setattr(Leader, "_plan_compiled", counting)
+    for seed in range(4):
+        world = World(level=level, leader_model_probs=probs, leader_mix=mix)
+        world.reset(np.random.default_rng(seed))
+        fast = world.leader
+        slow = copy.deepcopy(fast)
+        slow._leg_check = None  # the Python planner
+        assert _leader_record(fast) == _leader_record(slow)
+        rng = np.random.default_rng(100 + seed)
+        for k in range(120):
+            robot = None
+            if k % 4 == 0:  # the robot stands in the leader's way: it yields, then replans
+                robot = np.repeat((fast.position + rng.normal(0, 0.2, 2))[None, :], 20, 0)
+            if k % 37 == 36:  # a planner's resample of the hidden state
+                draws = np.random.default_rng(k)
+                for leader in (fast, slow):
+                    leader.resample(
+                        leader.position, leader.velocity, copy.deepcopy(draws), heading=0.3
+                    )
+            a = fast.advance(2.0, robot_path=robot)
+            b = slow.advance(2.0, robot_path=robot)
+            np.testing.assert_array_equal(a[1], b[1])
+            assert _leader_record(fast) == _leader_record(slow), (seed, k)
+    assert counts["compiled"] > 50, counts
+
+
+@pytest.mark.parametrize("why", ["unsure", "full"])
+def test_a_compiled_pass_that_needs_python_changes_nothing_before_python_plans_it(
+    why: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Where a leg check is UNSURE (pymunk must answer) or the output rows run out, the
+    compiled pass gives up: the generator's state is restored and the Python planner plans
+    the very legs it would have planned alone."""
+    if why == "full":
+        monkeypatch.setattr("trajext_gym.world.leader._PLAN_ROWS", 2)
+    gave_up = [0]
+    compiled = Leader._plan_compiled
+
+    def counting(self: Leader, t: float) -> bool:
+        done = compiled(self, t)
+        gave_up[0] += not done
+        return done
+
+    monkeypatch.setattr(Leader, "_plan_compiled", counting)
+    world = World(level=2)
+    world.reset(np.random.default_rng(3))
+    fast = world.leader
+    if why == "unsure":  # every leg within 100 m of a shape is UNSURE
+        obs, edges, discs, segments, _ = fast._leg_check
+        fast._leg_check = (obs, edges, discs, segments, 100.0)
+        fast._plan_consts = (fast._plan_consts[0].copy(), *fast._plan_consts[1:])
+        fast._plan_consts[0][P.MARGIN] = 100.0
+    slow = copy.deepcopy(fast)
+    slow._leg_check = None
+    for _ in range(60):
+        np.testing.assert_array_equal(fast.advance(2.0)[1], slow.advance(2.0)[1])
+        assert _leader_record(fast) == _leader_record(slow)
+    assert gave_up[0] > 5

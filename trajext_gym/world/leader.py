@@ -60,6 +60,7 @@ from trajext_gym.world._leader_kernels import (
     walk_leg,
     walk_legs,
 )
+from trajext_gym.world._planner_kernel import KINDS, NEED_PYTHON, P, S, plan_legs
 from trajext_gym.world.config import LEADER_MODELS, WorldConfig
 
 __all__ = ["Leader"]
@@ -77,6 +78,8 @@ _EPS_T = 1e-9  # [s] time tolerance when matching leg boundaries
 _NO_ROBOT = np.zeros((0, 2))  # the kernels' "no robot path"
 _NO_ROBOT.setflags(write=False)
 _RESAMPLE_HALVINGS = 6  # resample: the current leg's rest is halved this often until clear
+_PLAN_ROWS = 64  # legs one compiled planning pass may add (more: it plans in Python)
+_PLAN_DRAWS = 192  # uniform draws one compiled planning pass may use (more: in Python)
 # Leader attributes set once in __init__ from the config and never changed: shared by copies
 _CONSTANT_ATTRS = frozenset(
     {
@@ -92,6 +95,8 @@ _CONSTANT_ATTRS = frozenset(
         "_wall_lo",
         "_wall_x",
         "_wall_y",
+        "_leg_check",
+        "_plan_consts",
     }
 )
 # Leader attributes that are lists of immutable items (floats, strings, tuples of floats)
@@ -116,6 +121,13 @@ class Leader:
         clear_path: ``clear_path(a, b) -> bool``, True when a disc of radius
             ``leader_radius + leader_margin`` can move straight from ``a`` to ``b`` [m]
             (``(x, y)`` tuples of floats); not asked about legs ending past an arena wall.
+        leg_check: optional ``(obs, edges, discs, segments, margin)``: the scene's tables from
+            which ``clear_path`` decides with
+            :func:`~trajext_gym.world._kernels.thick_segment_verdict` (the world's clear-path
+            query). With it the legs are planned by one compiled call
+            (:mod:`~trajext_gym.world._planner_kernel`), the same legs and draws as the Python
+            planner, which plans the passes where that verdict is UNSURE (and every pass
+            without ``leg_check``).
 
     State (after :meth:`reset`): :attr:`time` [s], :attr:`position` [m], :attr:`velocity`
     [m/s], :attr:`heading` [rad] (of the last moving leg while standing), :attr:`is_standing`,
@@ -127,9 +139,11 @@ class Leader:
         self,
         config: WorldConfig,
         clear_path: Callable[[tuple[float, float], tuple[float, float]], bool],
+        leg_check: tuple[FloatArray, FloatArray, FloatArray, FloatArray, float] | None = None,
     ) -> None:
         self.config = config
         self._clear = clear_path
+        self._leg_check = leg_check
         self.radius = float(config.leader_radius)
         # cumulative model probabilities as floats: bisect_right == searchsorted(side="right")
         self._cum_models: list[float] = np.cumsum(config.leader_model_probs).tolist()
@@ -179,6 +193,21 @@ class Leader:
         self._wall_lo = r_clear - 1e-6
         self._wall_x = float(config.arena_width) - r_clear + 1e-6
         self._wall_y = float(config.arena_height) - r_clear + 1e-6
+        # the compiled planner's constants (_planner_kernel.P) and tables
+        consts = np.empty(P.SIZE)
+        consts[[P.LEG_LO, P.LEG_HI]] = config.leader_leg_length
+        consts[[P.REV_LO, P.REV_HI]] = config.leader_reverse_length
+        consts[[P.PAUSE_LO, P.PAUSE_HI]] = config.leader_pause
+        consts[[P.SPEED_MIN, P.SPEED_MAX]] = config.leader_speed_min, config.leader_speed_max
+        consts[[P.WALL_LO, P.WALL_X, P.WALL_Y]] = self._wall_lo, self._wall_x, self._wall_y
+        consts[P.R_CLEAR] = config.leader_radius + config.leader_margin  # (clear_path's radius)
+        consts[P.MARGIN] = leg_check[4] if leg_check is not None else 0.0
+        self._plan_consts = (
+            consts,
+            np.array(self._cum_models),
+            np.array(self._walk_tries),
+            np.array(self._reverse_tries),
+        )
         self._waited = 0.0  # [s] waited in a row for the robot
         self._yielding = False  # the last substep of the last advance was a wait
 
@@ -819,6 +848,12 @@ class Leader:
         return LEADER_MODELS[min(bisect.bisect_right(self._cum_models, u), len(LEADER_MODELS) - 1)]
 
     def _ensure_planned(self, t: float) -> None:
+        """Plan patterns of legs until the plan reaches ``t``: one compiled call with
+        ``leg_check`` (:meth:`_plan_compiled`), else (or where it needs pymunk) in Python."""
+        if self._end_t >= t:
+            return
+        if self._leg_check is not None and self._plan_compiled(t):
+            return
         while self._end_t < t:
             rng = self._rng
             assert rng is not None
@@ -834,30 +869,98 @@ class Leader:
             elif model == "reversal":
                 self._reverse_leg(rng, model)
 
+    def _plan_compiled(self, t: float) -> bool:
+        """:meth:`_ensure_planned` by :func:`~trajext_gym.world._planner_kernel.plan_legs`
+        on a block of draws (the generator rewound, then advanced by the draws used); False,
+        nothing changed, where a leg check is UNSURE or the rows or draws run out."""
+        rng = self._rng
+        assert rng is not None and self._leg_check is not None
+        bits = rng.bit_generator
+        saved = bits.state
+        block = rng.random(_PLAN_DRAWS)
+        bits.state = saved
+        state = np.empty(S.SIZE)
+        state[S.DRAWN] = 0.0
+        state[S.END_X], state[S.END_Y] = self._end_pos
+        state[S.END_T], state[S.HEADING] = self._end_t, self._heading
+        last = self._last_move
+        state[S.HAS_LAST] = 0.0 if last is None else 1.0
+        if last is not None:
+            (state[S.LAST_AX], state[S.LAST_AY]), (state[S.LAST_BX], state[S.LAST_BY]) = last
+        fixed = (
+            LEADER_MODELS.index(self._episode_model)
+            if self.config.leader_mix == "per_episode"
+            else -1
+        )
+        out = np.empty((_PLAN_ROWS, 9))
+        consts, cum, walk_tries, reverse_tries = self._plan_consts
+        obs, edges, discs, segments, _ = self._leg_check
+        k = plan_legs(
+            block,
+            t,
+            state,
+            consts,
+            fixed,
+            cum,
+            walk_tries,
+            reverse_tries,
+            obs,
+            edges,
+            discs,
+            segments,
+            out,
+        )
+        if k == NEED_PYTHON:
+            return False
+        rng.random(int(state[S.DRAWN]))  # the draws the pass used, from the same generator
+        for t0, t1, px, py, vx, vy, kind, model, heading in out[:k].tolist():
+            self._append_leg(
+                t0, t1, (px, py), (vx, vy), KINDS[int(kind)], LEADER_MODELS[int(model)], heading
+            )
+        sv = state.tolist()
+        self._end_pos = (sv[S.END_X], sv[S.END_Y])
+        self._end_t, self._heading = sv[S.END_T], sv[S.HEADING]
+        if sv[S.HAS_LAST]:
+            self._last_move = ((sv[S.LAST_AX], sv[S.LAST_AY]), (sv[S.LAST_BX], sv[S.LAST_BY]))
+        return True
+
     def _add_leg(
         self, duration: float, velocity: tuple[float, float], kind: str, model: str
     ) -> None:
         p0 = self._end_pos
         t0 = self._end_t
         t1 = t0 + duration
+        end = (p0[0] + velocity[0] * duration, p0[1] + velocity[1] * duration)
+        if kind != PAUSE:
+            self._last_move = (p0, end)
+            self._heading = math.atan2(velocity[1], velocity[0])
+        self._append_leg(t0, t1, p0, velocity, kind, model, self._heading)
+        self._end_pos = end
+        self._end_t = t1
+
+    def _append_leg(
+        self,
+        t0: float,
+        t1: float,
+        p0: tuple[float, float],
+        velocity: tuple[float, float],
+        kind: str,
+        model: str,
+        heading: float,
+    ) -> None:
+        """Append a leg to the leg lists and rows (the plan's end is the caller's)."""
         self._legs_t0.append(t0)
         self._legs_t1.append(t1)
         self._legs_p0.append(p0)
         self._legs_v.append(velocity)
         self._legs_kind.append(kind)
         self._legs_model.append(model)
+        self._legs_heading.append(heading)
         m = self._m
         if m == self._geo.shape[0]:
             self._grow()
         self._geo[m] = (t0, p0[0], p0[1], velocity[0], velocity[1])
         self._m = m + 1
-        end = (p0[0] + velocity[0] * duration, p0[1] + velocity[1] * duration)
-        if kind != PAUSE:
-            self._last_move = (p0, end)
-            self._heading = math.atan2(velocity[1], velocity[0])
-        self._legs_heading.append(self._heading)
-        self._end_pos = end
-        self._end_t = t1
 
     def _try_leg(self, heading: float, length: float, speed: float, kind: str, model: str) -> bool:
         """Add the leg if ``clear_path`` accepts it.

@@ -169,7 +169,8 @@ class World:
         self._obstacles = obstacles
         self._segments = segment_shapes(obstacles, cfg)
         self._robot_position = robot_pos.copy()
-        leader = Leader(cfg, self._leader_clear)
+        leg_check = (*geometry._kernel_tables, self._segments, _LEG_MARGIN)
+        leader = Leader(cfg, self._leader_clear, leg_check)
         leader.reset(leader_pos, heading, rng, time=0.0)
         self._leader = leader
         self._dirty = True
