@@ -33,8 +33,8 @@ __all__ = ["KINDS", "NEED_PYTHON", "P", "S", "plan_legs"]
 
 FloatArray = NDArray[np.float64]
 
-#: the kinds of planned legs, by code (a yield leg is never planned)
-KINDS: tuple[str, ...] = ("walk", "pause", "reverse")
+#: the kinds of legs, by code (a yield leg is never planned; the yield walk inserts them)
+KINDS: tuple[str, ...] = ("walk", "pause", "reverse", "yield")
 _WALK, _PAUSE, _REVERSE = 0, 1, 2
 _STOP_AND_GO, _REVERSAL = 1, 2  # model codes (LEADER_MODELS' order)
 #: :func:`plan_legs`' answer when a leg check needs pymunk, or the output or the draws run out

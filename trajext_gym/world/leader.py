@@ -61,6 +61,7 @@ from trajext_gym.world._leader_kernels import (
     walk_legs,
 )
 from trajext_gym.world._planner_kernel import KINDS, NEED_PYTHON, P, S, plan_legs
+from trajext_gym.world._yield_kernel import W, yield_walk
 from trajext_gym.world.config import LEADER_MODELS, WorldConfig
 
 __all__ = ["Leader"]
@@ -78,6 +79,8 @@ _EPS_T = 1e-9  # [s] time tolerance when matching leg boundaries
 _NO_ROBOT = np.zeros((0, 2))  # the kernels' "no robot path"
 _NO_ROBOT.setflags(write=False)
 _RESAMPLE_HALVINGS = 6  # resample: the current leg's rest is halved this often until clear
+_KIND_CODES = {kind: code for code, kind in enumerate(KINDS)}  # (the compiled walks' codes)
+_MODEL_CODES = {model: code for code, model in enumerate(LEADER_MODELS)}
 _PLAN_ROWS = 64  # legs one compiled planning pass may add (more: it plans in Python)
 _PLAN_DRAWS = 192  # uniform draws one compiled planning pass may use (more: in Python)
 # Leader attributes set once in __init__ from the config and never changed: shared by copies
@@ -162,7 +165,6 @@ class Leader:
         # _legs_t0, _legs_p0 and _legs_v, updated wherever they change
         self._geo = np.empty((16, 5))
         self._m = 0
-        self._geo_t0_stale = False  # the t0 column lags _legs_t0 (delays): see _legs_rows
         self._sub = float(config.leader_substep)
         self._dur_key: float | None = None  # last valid duration and its substep count
         self._dur_n = 0
@@ -234,7 +236,6 @@ class Leader:
         for lst in self._leg_lists():
             lst.clear()
         self._m = 0
-        self._geo_t0_stale = False
         self._heading = float(heading)
         if self.config.leader_mix == "per_episode":
             self._episode_model = self._draw_model(rng)
@@ -326,7 +327,6 @@ class Leader:
             lst.clear()
         self._m = 0
         self._cur = 0
-        self._geo_t0_stale = False
         self._window_start = self.time
         self._end_pos = (px, py)
         self._end_t = self.time
@@ -600,128 +600,76 @@ class Leader:
         k0: int,
     ) -> None:
         """Slow path: walk substep by substep from ``k0`` (the first within reach), waiting or
-        replanning.
+        replanning: the compiled walk on the leg table
+        (:func:`~trajext_gym.world._yield_kernel.yield_walk`), which stops where the leader has
+        waited for its patience; it then replans here (:meth:`_replan_away`) and goes on.
 
         ``positions`` (the planned ones) is overwritten in place from row ``k0`` on.
         """
-        reach2 = self._reach2
-        patience = self.config.leader_yield_patience
+        w = np.empty(W.SIZE)
         if k0 > 0:  # it moved before coming within reach
             self._waited = 0.0
             self._yielding = False
-            px, py = positions[k0 - 1].tolist()
-            t_a = float(times[k0 - 1])
+            w[W.PX], w[W.PY], w[W.T_A] = positions[k0 - 1, 0], positions[k0 - 1, 1], times[k0 - 1]
         else:
-            px, py = self.position.tolist()
-            t_a = t_prev
-        tl = times.tolist()
-        rl = robot.tolist()
-        for j in range(k0, len(tl)):
-            t_j = tl[j]
-            rx, ry = rl[j]
-            cx, cy = self._eval1(t_j)
-            blocked = self._blocked(px, py, cx, cy, rx, ry, reach2)
-            if blocked and self._waited >= patience - _EPS_T:
-                self._replan_away(t_a, (px, py), (rx, ry), t_new)
-                cx, cy = self._eval1(t_j)
-                blocked = self._blocked(px, py, cx, cy, rx, ry, reach2)
-            if blocked:
-                self._delay(t_a, t_j - t_a, (px, py))
-                self._waited += t_j - t_a
-                self._yielding = True
-                cx, cy = px, py
-            else:
-                self._waited = 0.0
-                self._yielding = False
-            positions[j, 0] = cx
-            positions[j, 1] = cy
-            px, py = cx, cy
-            t_a = t_j
+            w[W.PX], w[W.PY], w[W.T_A] = self.position[0], self.position[1], t_prev
+        patience = self.config.leader_yield_patience
+        j, replanned = k0, False
+        while True:
+            w[W.WAITED], w[W.YIELDING] = self._waited, self._yielding
+            w[W.END_T], w[W.M], w[W.CUR] = self._end_t, self._m, self._cur
+            legs = self._leg_table(spare=2 * (times.shape[0] - j) + 1)  # (<= 2 legs a substep)
+            j = yield_walk(
+                legs, w, positions, times, robot, j, replanned, self._reach2, patience, _EPS_T
+            )
+            self._set_leg_table(legs, w)
+            if j < 0:
+                return
+            pos, at = (float(w[W.PX]), float(w[W.PY])), (float(robot[j, 0]), float(robot[j, 1]))
+            self._replan_away(float(w[W.T_A]), pos, at, t_new)
+            replanned = True
 
-    def _eval1(self, t: float) -> tuple[float, float]:
-        """Position [m] at one time ``t`` [s] of the plan (scalar twin of :meth:`_eval`)."""
-        k = self._leg_index(t)
-        px, py = self._legs_p0[k]
-        vx, vy = self._legs_v[k]
-        dt = t - self._legs_t0[k]
-        return (px + vx * dt, py + vy * dt)
+    def _leg_table(self, spare: int) -> FloatArray:
+        """The legs as the rows of :mod:`~trajext_gym.world._yield_kernel` (codes for the
+        kind and the model), with ``spare`` free rows after them."""
+        m = self._m
+        table = np.empty((m + spare, 9))
+        rows = table[:m]
+        rows[:, 0] = self._legs_t0
+        rows[:, 1] = self._legs_t1
+        rows[:, 2:4] = self._legs_p0
+        rows[:, 4:6] = self._legs_v
+        rows[:, 6] = [_KIND_CODES[kind] for kind in self._legs_kind]
+        rows[:, 7] = [_MODEL_CODES[model] for model in self._legs_model]
+        rows[:, 8] = self._legs_heading
+        return table
 
-    @staticmethod
-    def _blocked(
-        px: float, py: float, cx: float, cy: float, rx: float, ry: float, reach2: float
-    ) -> bool:
-        """True if moving ``(px, py) -> (cx, cy)`` ends within reach of the robot ``(rx, ry)``
-        and brings the leader closer to it."""
-        dc = (cx - rx) ** 2 + (cy - ry) ** 2
-        if dc >= reach2:
-            return False
-        dp = (px - rx) ** 2 + (py - ry) ** 2
-        return dc < dp
+    def _set_leg_table(self, table: FloatArray, w: FloatArray) -> None:
+        """Take the legs and the walk's state back from :meth:`_leg_table`'s rows after the
+        compiled walk changed them."""
+        m = int(w[W.M])
+        rows = table[:m]
+        cols = rows.T.tolist()
+        self._legs_t0[:] = cols[0]
+        self._legs_t1[:] = cols[1]
+        self._legs_p0[:] = zip(cols[2], cols[3], strict=True)
+        self._legs_v[:] = zip(cols[4], cols[5], strict=True)
+        self._legs_kind[:] = [KINDS[int(c)] for c in cols[6]]
+        self._legs_model[:] = [LEADER_MODELS[int(c)] for c in cols[7]]
+        self._legs_heading[:] = cols[8]
+        while self._geo.shape[0] < m:
+            self._grow()
+        self._geo[:m, 0] = rows[:, 0]  # (the rows [t0, px, py, vx, vy])
+        self._geo[:m, 1:] = rows[:, 2:6]
+        self._m = m
+        self._cur = int(w[W.CUR])
+        self._end_t = float(w[W.END_T])
+        self._waited = float(w[W.WAITED])
+        self._yielding = bool(w[W.YIELDING])
 
     def _leg_index(self, t: float) -> int:
         """Index of the leg holding time ``t`` (the last with ``t0 <= t``)."""
         return max(0, bisect.bisect_right(self._legs_t0, t) - 1)
-
-    def _delay(self, t_a: float, wait: float, pos: tuple[float, float]) -> None:
-        """Hold ``pos`` from ``t_a`` for ``wait`` s: insert (or extend) a yield leg, shift the rest."""
-        i = self._leg_index(t_a)
-        if i > 0 and self._legs_kind[i - 1] == YIELD and abs(self._legs_t1[i - 1] - t_a) <= _EPS_T:
-            self._legs_t1[i - 1] += wait
-            shift_from = i
-        else:
-            p = (float(pos[0]), float(pos[1]))
-            model = self._legs_model[i]
-            split = self._legs_t0[i] < t_a - _EPS_T
-            # standing keeps the heading of the last moving leg: the one split, else the one before
-            heading = self._legs_heading[i] if split or i == 0 else self._legs_heading[i - 1]
-            if split:  # split leg i at t_a
-                self._insert_leg(
-                    i + 1,
-                    t_a,
-                    self._legs_t1[i],
-                    p,
-                    self._legs_v[i],
-                    self._legs_kind[i],
-                    model,
-                    heading,
-                )
-                self._legs_t1[i] = t_a
-                i += 1
-            self._insert_leg(i, t_a, t_a + wait, p, (0.0, 0.0), YIELD, model, heading)
-            shift_from = i + 1
-        for k in range(shift_from, len(self._legs_t0)):
-            self._legs_t0[k] += wait
-            self._legs_t1[k] += wait
-        self._geo_t0_stale = True  # re-read from _legs_t0 when the rows are next used
-        self._end_t += wait
-
-    def _insert_leg(
-        self,
-        k: int,
-        t0: float,
-        t1: float,
-        p0: tuple[float, float],
-        v: tuple[float, float],
-        kind: str,
-        model: str,
-        heading: float,
-    ) -> None:
-        self._legs_t0.insert(k, t0)
-        self._legs_t1.insert(k, t1)
-        self._legs_p0.insert(k, p0)
-        self._legs_v.insert(k, v)
-        self._legs_kind.insert(k, kind)
-        self._legs_model.insert(k, model)
-        self._legs_heading.insert(k, heading)
-        m = self._m
-        if m == self._geo.shape[0]:
-            self._grow()
-        geo = self._geo
-        geo[k + 1 : m + 1] = geo[k:m]  # numpy copies overlapping ranges correctly
-        geo[k] = (t0, p0[0], p0[1], v[0], v[1])
-        self._m = m + 1
-        if k <= self._cur:
-            self._cur += 1
 
     def _replan_away(
         self, t_a: float, pos: tuple[float, float], robot: tuple[float, float], t_new: float
@@ -796,16 +744,10 @@ class Leader:
         self._geo = geo
 
     def _legs_rows(self) -> FloatArray:
-        """The legs as rows ``[t0, px, py, vx, vy]`` ``(m, 5)``, the kernels' layout (a view).
-
-        Kept in step with the leg lists where they change (append, insert, prune, cut); the
-        start times shifted by waits are copied over from ``_legs_t0`` once, here.
+        """The legs as rows ``[t0, px, py, vx, vy]`` ``(m, 5)``, the kernels' layout (a view),
+        kept in step with the leg lists where they change (append, prune, cut, the yield walk).
         """
-        m = self._m
-        if self._geo_t0_stale:
-            self._geo[:m, 0] = self._legs_t0
-            self._geo_t0_stale = False
-        return self._geo[:m]
+        return self._geo[: self._m]
 
     def _eval(self, times: FloatArray) -> FloatArray:
         """Positions ``(N, 2)`` [m] at the times ``(N,)`` [s] (on the last leg with ``t0 <= t``)."""
