@@ -81,6 +81,8 @@ _NO_ROBOT.setflags(write=False)
 _RESAMPLE_HALVINGS = 6  # resample: the current leg's rest is halved this often until clear
 _KIND_CODES = {kind: code for code, kind in enumerate(KINDS)}  # (the compiled walks' codes)
 _MODEL_CODES = {model: code for code, model in enumerate(LEADER_MODELS)}
+#: the compiled planner's constant tables by (config, leg-check margin): built once per config
+_PLAN_CONSTS: dict[tuple[WorldConfig, float], tuple[FloatArray, ...]] = {}
 _PLAN_ROWS = 64  # legs one compiled planning pass may add (more: it plans in Python)
 _PLAN_DRAWS = 192  # uniform draws one compiled planning pass may use (more: in Python)
 # Leader attributes set once in __init__ from the config and never changed: shared by copies
@@ -195,21 +197,29 @@ class Leader:
         self._wall_lo = r_clear - 1e-6
         self._wall_x = float(config.arena_width) - r_clear + 1e-6
         self._wall_y = float(config.arena_height) - r_clear + 1e-6
-        # the compiled planner's constants (_planner_kernel.P) and tables
-        consts = np.empty(P.SIZE)
-        consts[[P.LEG_LO, P.LEG_HI]] = config.leader_leg_length
-        consts[[P.REV_LO, P.REV_HI]] = config.leader_reverse_length
-        consts[[P.PAUSE_LO, P.PAUSE_HI]] = config.leader_pause
-        consts[[P.SPEED_MIN, P.SPEED_MAX]] = config.leader_speed_min, config.leader_speed_max
-        consts[[P.WALL_LO, P.WALL_X, P.WALL_Y]] = self._wall_lo, self._wall_x, self._wall_y
-        consts[P.R_CLEAR] = config.leader_radius + config.leader_margin  # (clear_path's radius)
-        consts[P.MARGIN] = leg_check[4] if leg_check is not None else 0.0
-        self._plan_consts = (
-            consts,
-            np.array(self._cum_models),
-            np.array(self._walk_tries),
-            np.array(self._reverse_tries),
-        )
+        # the compiled planner's constants (_planner_kernel.P) and tables, one set per config
+        margin = leg_check[4] if leg_check is not None else 0.0
+        key = (config, margin)
+        if key not in _PLAN_CONSTS:
+            if len(_PLAN_CONSTS) >= 64:  # (a sweep over many configs: keep the memo small)
+                _PLAN_CONSTS.clear()
+            consts = np.empty(P.SIZE)
+            consts[[P.LEG_LO, P.LEG_HI]] = config.leader_leg_length
+            consts[[P.REV_LO, P.REV_HI]] = config.leader_reverse_length
+            consts[[P.PAUSE_LO, P.PAUSE_HI]] = config.leader_pause
+            consts[[P.SPEED_MIN, P.SPEED_MAX]] = config.leader_speed_min, config.leader_speed_max
+            consts[[P.WALL_LO, P.WALL_X, P.WALL_Y]] = self._wall_lo, self._wall_x, self._wall_y
+            consts[P.R_CLEAR] = config.leader_radius + config.leader_margin  # (clear_path's)
+            consts[P.MARGIN] = margin
+            tables = (
+                consts,
+                np.array(self._cum_models),
+                *map(np.array, (self._walk_tries, self._reverse_tries)),
+            )
+            for a in tables:
+                a.setflags(write=False)
+            _PLAN_CONSTS[key] = tables
+        self._plan_consts = _PLAN_CONSTS[key]
         self._waited = 0.0  # [s] waited in a row for the robot
         self._yielding = False  # the last substep of the last advance was a wait
 
