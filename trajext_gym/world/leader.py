@@ -81,7 +81,8 @@ _NO_ROBOT.setflags(write=False)
 _RESAMPLE_HALVINGS = 6  # resample: the current leg's rest is halved this often until clear
 _KIND_CODES = {kind: code for code, kind in enumerate(KINDS)}  # (the compiled walks' codes)
 _MODEL_CODES = {model: code for code, model in enumerate(LEADER_MODELS)}
-#: the compiled planner's constant tables by (config, leg-check margin): built once per config
+#: the compiled planner's constant tables by (config, leg-check margin): built once per config,
+#: shared by the leaders of every reset (never written)
 _PLAN_CONSTS: dict[tuple[WorldConfig, float], tuple[FloatArray, ...]] = {}
 _PLAN_ROWS = 64  # legs one compiled planning pass may add (more: it plans in Python)
 _PLAN_DRAWS = 192  # uniform draws one compiled planning pass may use (more: in Python)
@@ -216,9 +217,7 @@ class Leader:
                 np.array(self._cum_models),
                 *map(np.array, (self._walk_tries, self._reverse_tries)),
             )
-            for a in tables:
-                a.setflags(write=False)
-            _PLAN_CONSTS[key] = tables
+            _PLAN_CONSTS[key] = tables  # (writable, as an unpickled copy's: one kernel signature)
         self._plan_consts = _PLAN_CONSTS[key]
         self._waited = 0.0  # [s] waited in a row for the robot
         self._yielding = False  # the last substep of the last advance was a wait
