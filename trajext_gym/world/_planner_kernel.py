@@ -3,15 +3,16 @@
 :func:`plan_legs` plans the leader's next legs with the float operations of the Python planner
 in ``leader.py``, in its order: the pattern's motion model, the walking leg's tries, the
 fallback, the pause or the leg walked back. Its uniform draws are read in order from a block
-the leader drew from its generator beforehand (every draw of the planner is a float64
-``random()``, one 64-bit output each); the kernel reports how many it used, and the leader
-rewinds its generator and draws exactly that many, so the generator ends where the Python
-planner leaves it. (Passing the ``Generator`` itself to numba, which can draw from it, costs
-~15 us a call to box; the block, its rewind and its redraw cost ~6.) Each try's leg is checked by :func:`~trajext_gym.world._kernels.thick_segment_verdict` on
-the scene's tables, the compiled verdict of the world's clear-path query; a leg within its
-margin of a contact (UNSURE) needs pymunk, which a kernel cannot call: the kernel then stops
-and returns :data:`NEED_PYTHON`, and the leader restores its generator's state and plans that
-pass in Python. Distances are ``math.hypot``'s floats (:func:`~trajext_gym._pymath.py_hypot`).
+the leader drew from its generator beforehand and then rewound (every draw of the planner is a
+float64 ``random()``); the kernel reports how many it used, and the leader draws exactly that
+many, so the generator ends where the Python planner leaves it. (Passing the ``Generator``
+itself to numba, which can draw from it, costs ~15 us a call to box; the block, its rewind and
+its redraw cost ~7.) Each try's leg is checked by
+:func:`~trajext_gym.world._kernels.thick_segment_verdict` on the scene's tables, the compiled
+verdict of the world's clear-path query; a leg within its margin of a contact (UNSURE) needs
+pymunk, which a kernel cannot call: the kernel then stops and returns :data:`NEED_PYTHON`, and
+the leader plans that pass in Python from the unchanged state. Distances are ``math.hypot``'s
+floats (:func:`~trajext_gym._pymath.py_hypot`).
 
 Codes: a leg's kind is an index into :data:`KINDS`, its model an index into
 ``LEADER_MODELS``. Output rows ``[t0, t1, px, py, vx, vy, kind, model, heading]``.
