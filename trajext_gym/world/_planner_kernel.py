@@ -91,47 +91,6 @@ def _add_leg(
 
 
 @njit
-def _try_legs(
-    u: FloatArray,
-    state: FloatArray,
-    p: FloatArray,
-    base: float,
-    tries: FloatArray,
-    lo: float,
-    hi: float,
-    kind: int,
-    model: int,
-    out: FloatArray,
-    k: int,
-    obs: FloatArray,
-    edges: FloatArray,
-    discs: FloatArray,
-    segments: FloatArray,
-) -> int:
-    """``Leader._try_legs`` (with ``_try_leg``): the new row count if a try was clear, ``k``
-    if none was, :data:`NEED_PYTHON` if a check was UNSURE."""
-    smin, smax = p[P.SPEED_MIN], p[P.SPEED_MAX]
-    for a in range(tries.shape[0]):
-        u0, u1, u2 = _draw(u, state), _draw(u, state), _draw(u, state)
-        heading = base + (2.0 * u0 - 1.0) * tries[a, 0]
-        length = (lo + (hi - lo) * u1) * tries[a, 1]
-        speed = smin + (smax - smin) * u2
-        px, py = state[S.END_X], state[S.END_Y]
-        c, s = math.cos(heading), math.sin(heading)
-        ex, ey = px + length * c, py + length * s
-        if ex < p[P.WALL_LO] or ey < p[P.WALL_LO] or ex > p[P.WALL_X] or ey > p[P.WALL_Y]:
-            continue
-        verdict = thick_segment_verdict(
-            obs, edges, discs, segments, px, py, ex, ey, p[P.R_CLEAR], p[P.MARGIN]
-        )
-        if verdict == UNSURE:
-            return NEED_PYTHON
-        if verdict == CLEAR:
-            return _add_leg(state, out, k, length / speed, speed * c, speed * s, kind, model)
-    return k
-
-
-@njit
 def _fallback(
     u: FloatArray, state: FloatArray, p: FloatArray, model: int, out: FloatArray, k: int
 ) -> int:
@@ -167,15 +126,30 @@ def _leg(
     k: int,
     scene: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
 ) -> int:
-    """``Leader._walk_leg`` (``turn`` 0) or ``_reverse_leg`` (``turn`` pi): a clear try turned
-    from the last heading by ``turn``, else the fallback; the new row count or NEED_PYTHON."""
+    """``Leader._walk_leg`` (``turn`` 0) or ``_reverse_leg`` (``turn`` pi): the tries of
+    ``_try_legs`` (with ``_try_leg``), turned from the last heading by ``turn``, until one is
+    clear, else the fallback; returns the new row count, or :data:`NEED_PYTHON` if a check was
+    UNSURE. ``scene``: the leg check's ``(obs, edges, discs, segments)``."""
     obs, edges, discs, segments = scene
     base = state[S.HEADING] + turn if turn != 0.0 else state[S.HEADING]
-    k2 = _try_legs(
-        u, state, p, base, tries, lo, hi, kind, model, out, k, obs, edges, discs, segments
-    )
-    if k2 == NEED_PYTHON or k2 > k:
-        return k2
+    smin, smax = p[P.SPEED_MIN], p[P.SPEED_MAX]
+    for a in range(tries.shape[0]):
+        u0, u1, u2 = _draw(u, state), _draw(u, state), _draw(u, state)
+        heading = base + (2.0 * u0 - 1.0) * tries[a, 0]
+        length = (lo + (hi - lo) * u1) * tries[a, 1]
+        speed = smin + (smax - smin) * u2
+        px, py = state[S.END_X], state[S.END_Y]
+        c, s = math.cos(heading), math.sin(heading)
+        ex, ey = px + length * c, py + length * s
+        if ex < p[P.WALL_LO] or ey < p[P.WALL_LO] or ex > p[P.WALL_X] or ey > p[P.WALL_Y]:
+            continue
+        verdict = thick_segment_verdict(
+            obs, edges, discs, segments, px, py, ex, ey, p[P.R_CLEAR], p[P.MARGIN]
+        )
+        if verdict == UNSURE:
+            return NEED_PYTHON
+        if verdict == CLEAR:
+            return _add_leg(state, out, k, length / speed, speed * c, speed * s, kind, model)
     return _fallback(u, state, p, model, out, k)
 
 

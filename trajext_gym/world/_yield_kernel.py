@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from trajext_gym._jit import njit
+from trajext_gym.world._leader_kernels import _leg_of
 
 __all__ = ["YIELD_KIND", "W", "yield_walk"]
 
@@ -33,19 +34,6 @@ class W(IntEnum):
     """Indices of the yield walk's state vector (read and written by :func:`yield_walk`)."""
 
     PX, PY, T_A, WAITED, YIELDING, END_T, M, CUR, SIZE = range(9)
-
-
-@njit
-def _leg_index(legs: FloatArray, m: int, t: float) -> int:
-    """``Leader._leg_index``: the last leg with ``t0 <= t`` (``bisect_right - 1``), at least 0."""
-    lo, hi = 0, m
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if t < legs[mid, 0]:
-            hi = mid
-        else:
-            lo = mid + 1
-    return max(0, lo - 1)
 
 
 @njit
@@ -64,7 +52,7 @@ def _insert(legs: FloatArray, w: FloatArray, k: int, row: FloatArray) -> None:
 def _delay(legs: FloatArray, w: FloatArray, t_a: float, wait: float, eps_t: float) -> None:
     """``Leader._delay``: hold the position ``(PX, PY)`` from ``t_a`` for ``wait`` s."""
     m = int(w[W.M])
-    i = _leg_index(legs, m, t_a)
+    i = _leg_of(legs[:m], t_a, 0)
     if i > 0 and legs[i - 1, 6] == YIELD_KIND and abs(legs[i - 1, 1] - t_a) <= eps_t:
         legs[i - 1, 1] += wait
         shift_from = i
@@ -118,7 +106,7 @@ def yield_walk(
         t_j = times[j]
         rx, ry = robot[j, 0], robot[j, 1]
         px, py, t_a = w[W.PX], w[W.PY], w[W.T_A]
-        k = _leg_index(legs, int(w[W.M]), t_j)
+        k = _leg_of(legs[: int(w[W.M])], t_j, 0)
         dt = t_j - legs[k, 0]
         cx, cy = legs[k, 2] + legs[k, 4] * dt, legs[k, 3] + legs[k, 5] * dt
         dc = (cx - rx) ** 2 + (cy - ry) ** 2
