@@ -528,7 +528,7 @@ def test_the_advance_of_a_caller_equals_advance(level: int) -> None:
         t_prev, sub, n, legs, i, one_leg, reach2 = fast.leader._walk_ahead(2.0, rng_b)
         times, positions = np.empty(n), np.empty((n, 2))
         if one_leg:
-            t0, px, py, vx, vy = legs[i].tolist()
+            t0, px, py, vx, vy = legs[i, :5].tolist()
             k0 = walk_leg(t0, px, py, vx, vy, t_prev, sub, robot, reach2, times, positions)
         else:
             k0 = walk_legs(legs, t_prev, sub, robot, reach2, times, positions)
@@ -588,7 +588,6 @@ def _leader_record(leader: Leader) -> tuple[object, ...]:
     """Everything a plan consists of, and the generator's state."""
     assert leader._rng is not None
     return (
-        leader._leg_lists(),
         leader._legs_rows().tobytes(),
         leader._end_pos,
         leader._end_t,

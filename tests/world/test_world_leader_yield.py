@@ -298,11 +298,10 @@ def test_yield_config_validated(key: str, value: object) -> None:
 
 
 @pytest.mark.parametrize(("level", "patience"), [(0, 0.5), (2, 0.5), (0, 0.0), (1, 0.0)])
-def test_leg_rows_mirror_the_leg_lists_through_waits_and_replans(
-    level: int, patience: float
-) -> None:
-    """The kernels' leg rows stay equal to the planned legs while the plan is delayed and cut
-    (patience 0: replans at once, also right at the start of the plan)."""
+def test_the_legs_stay_one_chain_through_waits_and_replans(level: int, patience: float) -> None:
+    """While the plan is delayed, split and cut (patience 0: replans at once, also right at
+    the start of the plan), each leg starts when and where the one before it ends, and the
+    current leg holds the leader's time and position."""
     world = _world(None, level, 3, leader_yield_patience=patience)
     leader = world.leader
     rng = np.random.default_rng(8)
@@ -320,6 +319,11 @@ def test_leg_rows_mirror_the_leg_lists_through_waits_and_replans(
             spot = lp + 0.7 * np.array([np.cos(hd), np.sin(hd)])
         path = np.tile(spot, (3, 1)) + rng.normal(0.0, 0.01, (3, 2))
         world.step_leader(0.3, robot_path=path)
-        rows = np.array([(a, p[0], p[1], v[0], v[1]) for a, _, p, v, _ in leader.legs])
-        np.testing.assert_array_equal(leader._legs_rows(), rows)
+        legs = leader.legs
+        for (a0, a1, p, v, _), (b0, _, q, _, _) in itertools.pairwise(legs):
+            assert a1 == b0 and a0 <= b0
+            np.testing.assert_allclose(p + v * (a1 - a0), q, rtol=0, atol=1e-9)
+        t0, t1, p, v, _ = legs[leader._cur]
+        assert t0 <= leader.time <= t1 + 1e-9
+        np.testing.assert_allclose(p + v * (leader.time - t0), leader.position, rtol=0, atol=1e-9)
     assert replans[0] > 5

@@ -184,7 +184,7 @@ def drive_and_walk(
     it stands at ``(hold_x, hold_y)``), its velocity taken at ``t_velocity``; its heading
     becomes the velocity's direction if its speed (``math.hypot``'s float) exceeds
     ``heading_speed``, else stays ``heading``. The leader walks
-    its leg rows ``legs`` (``[t0, px, py, vx, vy]``): leg ``i`` alone if ``one_leg``, as
+    its leg table's rows ``legs`` (columns ``_leader_kernels.L``): leg ``i`` alone if ``one_leg``, as
     ``Leader.advance`` does (the arguments from ``t_prev`` on are those
     ``Leader._walk_ahead`` returns); ``k0`` is the first substep within ``reach2`` (squared
     yield reach) of the robot, -1 if none (then ``contact``: some substep's squared centre

@@ -1,7 +1,10 @@
 """Compiled kernels of the leader's per-step work (numba, :func:`trajext_gym._jit.njit`).
 
-The leader's planned legs are packed into one ``(m, 5)`` array of rows ``[t0, px, py, vx, vy]``
-(start time [s], start position [m], velocity [m/s]), sorted by ``t0``. The position at time
+The leader's planned legs are the rows of one table, sorted by start time, whose columns are
+:class:`L`: ``[t0, px, py, vx, vy, t1, kind, model, heading]`` (start time [s], start position
+[m], velocity [m/s], end time [s], the kind's index into
+:data:`~trajext_gym.world._planner_kernel.KINDS`, the motion model's into ``LEADER_MODELS``,
+the heading [rad] of the last moving leg). These kernels read the first five. The position at time
 ``t`` is that of the last leg with ``t0 <= t`` (the first leg for earlier times):
 ``p0 + v * (t - t0)``, the same IEEE operations in the same order as the numpy expression
 ``p0s[i] + vs[i] * (times - t0s[i])[:, None]`` with ``i = searchsorted(t0s, times, "right") - 1``
@@ -10,11 +13,19 @@ it replaces, so the results are equal bit for bit.
 
 from __future__ import annotations
 
+from enum import IntEnum
+
 import numpy as np
 
 from trajext_gym._jit import njit
 
-__all__ = ["all_finite", "eval_legs", "min_dist2_at_most", "walk_leg", "walk_legs"]
+__all__ = ["L", "all_finite", "eval_legs", "min_dist2_at_most", "walk_leg", "walk_legs"]
+
+
+class L(IntEnum):
+    """The columns of the leader's leg table (see the module docstring)."""
+
+    T0, PX, PY, VX, VY, T1, KIND, MODEL, HEADING, SIZE = range(10)
 
 
 @njit
@@ -71,7 +82,7 @@ def walk_leg(
     positions: np.ndarray,
 ) -> int:
     """:func:`walk_legs` for an advance lying on one leg (start time ``t0``, start ``(px, py)``,
-    velocity ``(vx, vy)``): no packed leg array needed."""
+    velocity ``(vx, vy)``): no leg table needed."""
     if not all_finite(robot):
         return -2
     _fill_times(t_prev, sub, times)

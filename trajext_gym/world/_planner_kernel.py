@@ -14,8 +14,9 @@ pymunk, which a kernel cannot call: the kernel then stops and returns :data:`NEE
 the leader plans that pass in Python from the unchanged state. Distances are ``math.hypot``'s
 floats (:func:`~trajext_gym._pymath.py_hypot`).
 
-Codes: a leg's kind is an index into :data:`KINDS`, its model an index into
-``LEADER_MODELS``. Output rows ``[t0, t1, px, py, vx, vy, kind, model, heading]``.
+The new legs are written as rows of the leader's own leg table (columns
+:class:`~trajext_gym.world._leader_kernels.L`; a leg's kind is an index into :data:`KINDS`, its
+model an index into ``LEADER_MODELS``) after the rows in use.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from numpy.typing import NDArray
 from trajext_gym._jit import njit
 from trajext_gym._pymath import py_hypot
 from trajext_gym.world._kernels import CLEAR, UNSURE, thick_segment_verdict
+from trajext_gym.world._leader_kernels import L
 
 __all__ = ["KINDS", "NEED_PYTHON", "P", "S", "plan_legs"]
 
@@ -84,8 +86,8 @@ def _add_leg(
         state[S.LAST_AX], state[S.LAST_AY], state[S.LAST_BX], state[S.LAST_BY] = px, py, ex, ey
         state[S.HEADING] = math.atan2(vy, vx)
     row = out[k]
-    row[0], row[1], row[2], row[3], row[4], row[5] = t0, t1, px, py, vx, vy
-    row[6], row[7], row[8] = kind, model, state[S.HEADING]
+    row[L.T0], row[L.PX], row[L.PY], row[L.VX], row[L.VY] = t0, px, py, vx, vy
+    row[L.T1], row[L.KIND], row[L.MODEL], row[L.HEADING] = t1, kind, model, state[S.HEADING]
     state[S.END_X], state[S.END_Y], state[S.END_T] = ex, ey, t1
     return k + 1
 
@@ -168,6 +170,7 @@ def plan_legs(
     discs: FloatArray,
     segments: FloatArray,
     out: FloatArray,
+    k: int,
 ) -> int:
     """``Leader._ensure_planned(t)``: plan patterns of legs until the plan's end reaches ``t``.
 
@@ -177,11 +180,11 @@ def plan_legs(
     per-episode mix, else -1: each pattern draws its model from ``cum_models``, the cumulative
     model probabilities; ``walk_tries``/``reverse_tries`` the ``(spread, length scale)`` of
     each try; the obstacle tables and the scene's segments those of the clear-path query. The
-    new legs go into the rows of ``out (cap, 9)``; returns their count, or :data:`NEED_PYTHON`
-    (a leg check needed pymunk, or ``out`` is full), after which ``state``, ``out`` and the
-    draws are to be discarded (the leader plans that pass in Python).
+    new legs go into the rows ``k, k + 1, ...`` of the leg table ``out (cap, L.SIZE)``; returns
+    the rows then in use, or :data:`NEED_PYTHON` (a leg check needed pymunk, or ``out`` is
+    full), after which ``state``, the rows from ``k`` on and the draws are to be discarded
+    (the leader plans that pass in Python).
     """
-    k = 0
     cap = out.shape[0]
     # the most a pattern draws: the model, the walking tries, a fallback, a pause or the
     # tries walking back and their fallback

@@ -8,9 +8,9 @@ later legs are shifted). Where the leader has waited for its patience, the plan 
 and a leg drawn away from the robot, which needs the leader's Python planner: the kernel stops
 there and returns the substep, and the leader replans and calls it again from that substep.
 
-Leg table rows ``[t0, t1, px, py, vx, vy, kind, model, heading]`` (kind: an index into
-:data:`~trajext_gym.world._planner_kernel.KINDS`; model: into ``LEADER_MODELS``), the first
-``m`` in use, sorted by ``t0``; the walk's state vector is :class:`W`.
+It walks the leader's own leg table (columns
+:class:`~trajext_gym.world._leader_kernels.L`), the first ``m`` rows in use, with room after
+them for the legs it inserts; the walk's state vector is :class:`W`.
 """
 
 from __future__ import annotations
@@ -21,13 +21,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from trajext_gym._jit import njit
-from trajext_gym.world._leader_kernels import _leg_of
+from trajext_gym.world._leader_kernels import L, _leg_of
 
 __all__ = ["YIELD_KIND", "W", "yield_walk"]
 
 FloatArray = NDArray[np.float64]
 
 YIELD_KIND = 3  # the index of "yield" in _planner_kernel.KINDS
+_ROW = int(L.SIZE)  # (a leg row's length, as a compile-time constant)
 
 
 class W(IntEnum):
@@ -53,35 +54,30 @@ def _delay(legs: FloatArray, w: FloatArray, t_a: float, wait: float, eps_t: floa
     """``Leader._delay``: hold the position ``(PX, PY)`` from ``t_a`` for ``wait`` s."""
     m = int(w[W.M])
     i = _leg_of(legs[:m], t_a, 0)
-    if i > 0 and legs[i - 1, 6] == YIELD_KIND and abs(legs[i - 1, 1] - t_a) <= eps_t:
-        legs[i - 1, 1] += wait
+    if i > 0 and legs[i - 1, L.KIND] == YIELD_KIND and abs(legs[i - 1, L.T1] - t_a) <= eps_t:
+        legs[i - 1, L.T1] += wait
         shift_from = i
     else:
         px, py = w[W.PX], w[W.PY]
-        model = legs[i, 7]
-        split = legs[i, 0] < t_a - eps_t
+        model = legs[i, L.MODEL]
+        split = legs[i, L.T0] < t_a - eps_t
         # standing keeps the heading of the last moving leg: the one split, else the one before
-        heading = legs[i, 8] if split or i == 0 else legs[i - 1, 8]
-        row = np.empty(9)
-        if split:  # split leg i at t_a
-            row[0], row[1], row[2], row[3] = t_a, legs[i, 1], px, py
-            row[4], row[5], row[6], row[7], row[8] = (
-                legs[i, 4],
-                legs[i, 5],
-                legs[i, 6],
-                model,
-                heading,
-            )
+        heading = legs[i, L.HEADING] if split or i == 0 else legs[i - 1, L.HEADING]
+        row = np.empty(_ROW)
+        if split:  # split leg i at t_a: its rest starts at (PX, PY)
+            row[:] = legs[i]
+            row[L.T0], row[L.PX], row[L.PY], row[L.HEADING] = t_a, px, py, heading
             _insert(legs, w, i + 1, row)
-            legs[i, 1] = t_a
+            legs[i, L.T1] = t_a
             i += 1
-        row[0], row[1], row[2], row[3], row[4], row[5] = t_a, t_a + wait, px, py, 0.0, 0.0
-        row[6], row[7], row[8] = YIELD_KIND, model, heading
+        row[L.T0], row[L.PX], row[L.PY] = t_a, px, py
+        row[L.VX], row[L.VY], row[L.T1] = 0.0, 0.0, t_a + wait
+        row[L.KIND], row[L.MODEL], row[L.HEADING] = YIELD_KIND, model, heading
         _insert(legs, w, i, row)
         shift_from = i + 1
     for k in range(shift_from, int(w[W.M])):
-        legs[k, 0] += wait
-        legs[k, 1] += wait
+        legs[k, L.T0] += wait
+        legs[k, L.T1] += wait
     w[W.END_T] += wait
 
 
@@ -107,8 +103,8 @@ def yield_walk(
         rx, ry = robot[j, 0], robot[j, 1]
         px, py, t_a = w[W.PX], w[W.PY], w[W.T_A]
         k = _leg_of(legs[: int(w[W.M])], t_j, 0)
-        dt = t_j - legs[k, 0]
-        cx, cy = legs[k, 2] + legs[k, 4] * dt, legs[k, 3] + legs[k, 5] * dt
+        dt = t_j - legs[k, L.T0]
+        cx, cy = legs[k, L.PX] + legs[k, L.VX] * dt, legs[k, L.PY] + legs[k, L.VY] * dt
         dc = (cx - rx) ** 2 + (cy - ry) ** 2
         blocked = dc < reach2 and dc < (px - rx) ** 2 + (py - ry) ** 2
         if blocked and w[W.WAITED] >= patience - eps_t and not (replanned and j == j0):

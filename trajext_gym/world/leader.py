@@ -54,6 +54,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajext_gym.world._leader_kernels import (
+    L,
     all_finite,
     eval_legs,
     min_dist2_at_most,
@@ -70,7 +71,6 @@ FloatArray = NDArray[np.float64]
 
 #: legs kinds
 WALK, PAUSE, REVERSE, YIELD = "walk", "pause", "reverse", "yield"
-_STANDING = (PAUSE, YIELD)
 _REVERSE_JITTER = 0.3  # [rad]
 _WALK_TRIES = 16
 _REVERSE_TRIES = 8
@@ -79,12 +79,14 @@ _EPS_T = 1e-9  # [s] time tolerance when matching leg boundaries
 _NO_ROBOT = np.zeros((0, 2))  # the kernels' "no robot path"
 _NO_ROBOT.setflags(write=False)
 _RESAMPLE_HALVINGS = 6  # resample: the current leg's rest is halved this often until clear
-_KIND_CODES = {kind: code for code, kind in enumerate(KINDS)}  # (the compiled walks' codes)
-_MODEL_CODES = {model: code for code, model in enumerate(LEADER_MODELS)}
+_KIND_CODES = {kind: float(code) for code, kind in enumerate(KINDS)}  # (the leg table's codes)
+_MODEL_CODES = {model: float(code) for code, model in enumerate(LEADER_MODELS)}
+_STANDING_CODES = (_KIND_CODES[PAUSE], _KIND_CODES[YIELD])
 #: the compiled planner's constant tables by (config, leg-check margin): built once per config,
 #: shared by the leaders of every reset (never written)
 _PLAN_CONSTS: dict[tuple[WorldConfig, float], tuple[FloatArray, ...]] = {}
 _PLAN_ROWS = 64  # legs one compiled planning pass may add (more: it plans in Python)
+_TABLE_ROWS = 2 * _PLAN_ROWS  # the leg table's first capacity (doubled when needed)
 _PLAN_DRAWS = 192  # uniform draws one compiled planning pass may use (more: in Python)
 # Leader attributes set once in __init__ from the config and never changed: shared by copies
 _CONSTANT_ATTRS = frozenset(
@@ -103,18 +105,6 @@ _CONSTANT_ATTRS = frozenset(
         "_wall_y",
         "_leg_check",
         "_plan_consts",
-    }
-)
-# Leader attributes that are lists of immutable items (floats, strings, tuples of floats)
-_FLAT_LISTS = frozenset(
-    {
-        "_legs_t0",
-        "_legs_t1",
-        "_legs_p0",
-        "_legs_v",
-        "_legs_kind",
-        "_legs_model",
-        "_legs_heading",
     }
 )
 
@@ -157,16 +147,9 @@ class Leader:
         self._grid_cache: dict[int, FloatArray] = {}
         self.time = 0.0
         self._window_start = 0.0
-        self._legs_t0: list[float] = []
-        self._legs_t1: list[float] = []
-        self._legs_p0: list[tuple[float, float]] = []
-        self._legs_v: list[tuple[float, float]] = []
-        self._legs_kind: list[str] = []
-        self._legs_model: list[str] = []
-        self._legs_heading: list[float] = []
-        # rows [t0, px, py, vx, vy] of the legs (the kernels' layout): _geo[:_m] mirrors
-        # _legs_t0, _legs_p0 and _legs_v, updated wherever they change
-        self._geo = np.empty((16, 5))
+        # the leg table: one row per planned leg, columns _leader_kernels.L, sorted by start
+        # time; the first _m rows are the plan, the rest room for the planner and the yield walk
+        self._legs = np.empty((_TABLE_ROWS, L.SIZE))
         self._m = 0
         self._sub = float(config.leader_substep)
         self._dur_key: float | None = None  # last valid duration and its substep count
@@ -223,18 +206,6 @@ class Leader:
         self._yielding = False  # the last substep of the last advance was a wait
 
     # -- setup -----------------------------------------------------------------------------
-    def _leg_lists(self) -> tuple[list[Any], ...]:
-        """The parallel per-leg lists (cleared or truncated together)."""
-        return (
-            self._legs_t0,
-            self._legs_t1,
-            self._legs_p0,
-            self._legs_v,
-            self._legs_kind,
-            self._legs_model,
-            self._legs_heading,
-        )
-
     def reset(
         self, position: FloatArray, heading: float, rng: np.random.Generator, time: float = 0.0
     ) -> None:
@@ -242,8 +213,6 @@ class Leader:
         self._rng = rng
         self.time = float(time)
         self._window_start = self.time
-        for lst in self._leg_lists():
-            lst.clear()
         self._m = 0
         self._heading = float(heading)
         if self.config.leader_mix == "per_episode":
@@ -262,11 +231,11 @@ class Leader:
         """An exact copy (``copy.deepcopy``): it walks on exactly as this leader would.
 
         The generic deep copy, made faster (environment snapshots copy the leader at every
-        restore): the constants set in ``__init__`` are shared, the leg lists (immutable items)
-        and the position history are copied flat, the cache of substep grids (read-only arrays)
-        is shared per grid; everything else (the generator, the clear-path query bound to the
-        world, the leg rows) goes through ``copy.deepcopy`` with ``memo``, so objects shared
-        with the caller (the world, a generator) stay shared in the copy.
+        restore): the constants set in ``__init__`` are shared, the leg table and the position
+        history are copied flat, the cache of substep grids (read-only arrays) is shared per
+        grid; everything else (the generator, the clear-path query bound to the world) goes
+        through ``copy.deepcopy`` with ``memo``, so objects shared with the caller (the world, a
+        generator) stay shared in the copy.
         """
         new = Leader.__new__(Leader)
         memo[id(self)] = new
@@ -274,7 +243,7 @@ class Leader:
         for k, v in vars(self).items():
             if k in _CONSTANT_ATTRS:
                 nv[k] = v
-            elif k in _FLAT_LISTS:
+            elif k == "_legs":
                 nv[k] = v.copy()
             elif k == "_history":
                 nv[k] = deque([a.copy() for a in v], maxlen=v.maxlen)
@@ -332,8 +301,6 @@ class Leader:
         vx, vy = v.tolist()
         speed = math.hypot(vx, vy)
         self._rng = rng
-        for lst in self._leg_lists():
-            lst.clear()
         self._m = 0
         self._cur = 0
         self._window_start = self.time
@@ -381,12 +348,12 @@ class Leader:
     @property
     def heading(self) -> float:
         """Heading of the current (or, while standing, the last) moving leg [rad]."""
-        return self._legs_heading[self._cur]
+        return float(self._legs[self._cur, L.HEADING])
 
     @property
     def is_standing(self) -> bool:
         """True while the leader pauses (zero velocity), including while it waits for the robot."""
-        return self._yielding or self._legs_kind[self._cur] in _STANDING
+        return self._yielding or self._legs[self._cur, L.KIND] in _STANDING_CODES
 
     @property
     def is_yielding(self) -> bool:
@@ -408,15 +375,8 @@ class Leader:
     def legs(self) -> list[tuple[float, float, FloatArray, FloatArray, str]]:
         """Planned legs still in memory: ``(t0, t1, start position, velocity, kind)``."""
         return [
-            (a, b, np.array(p), np.array(v), k)
-            for a, b, p, v, k in zip(
-                self._legs_t0,
-                self._legs_t1,
-                self._legs_p0,
-                self._legs_v,
-                self._legs_kind,
-                strict=True,
-            )
+            (t0, t1, np.array([px, py]), np.array([vx, vy]), KINDS[int(kind)])
+            for t0, px, py, vx, vy, t1, kind, _, _ in self._legs[: self._m].tolist()
         ]
 
     # -- motion -----------------------------------------------------------------------------
@@ -475,8 +435,8 @@ class Leader:
         A wrong shape or a non-finite value raises ``ValueError`` before anything changes.
 
         Cost: one compiled kernel (:func:`~trajext_gym.world._leader_kernels.walk_legs`) fills
-        the times and positions and makes the vectorised yield pre-test; legs are planned (and
-        the packed leg array rebuilt) only when the advance runs past the plan.
+        the times and positions and makes the vectorised yield pre-test; legs are planned (rows
+        added to the leg table) only when the advance runs past the plan.
         """
         n = self._substeps(duration)
         if self._rng is None:
@@ -490,7 +450,7 @@ class Leader:
                 )
         t_prev = self.time
         t_new = t_prev + n * self._sub
-        if robot_path is not None and (self._end_t < t_new or self._legs_t1[0] < t_prev):
+        if robot_path is not None and (self._end_t < t_new or self._legs[0, L.T1] < t_prev):
             # planning and pruning change the state: check the robot path first
             if not all_finite(robot):
                 raise ValueError("robot_path must be finite")
@@ -499,9 +459,9 @@ class Leader:
         positions = np.empty((n, 2))
         i = self._cur
         if one_leg:
-            (px, py), (vx, vy) = self._legs_p0[i], self._legs_v[i]
+            t0, px, py, vx, vy = self._legs[i, : L.T1].tolist()
             k0 = walk_leg(
-                self._legs_t0[i],
+                t0,
                 px,
                 py,
                 vx,
@@ -539,15 +499,17 @@ class Leader:
         ``t_new`` and prune the legs that ended before ``t_prev``; returns whether the walk
         lies on the current leg, which stays current (``one_leg``)."""
         plan = self._end_t < t_new
-        if plan or self._legs_t1[0] < t_prev:
+        legs = self._legs
+        if plan or legs[0, L.T1] < t_prev:
             if rng is not None:
                 self._rng = rng
             if plan:
                 self._ensure_planned(t_new)
-            if self._legs_t1[0] < t_prev:
+                legs = self._legs  # (planning may have grown the table)
+            if legs[0, L.T1] < t_prev:
                 self._prune(t_prev)
         i = self._cur
-        return self._legs_t1[i] > t_new and self._legs_t0[i] <= t_prev
+        return legs[i, L.T1] > t_new and legs[i, L.T0] <= t_prev
 
     def _walked(
         self,
@@ -568,7 +530,7 @@ class Leader:
             self.position = positions[-1].copy()
             if self._yielding:  # moving again: the velocity was zeroed while waiting
                 self._yielding = False
-                self.velocity = np.array(self._legs_v[self._cur])
+                self.velocity = self._legs[self._cur, L.VX : L.T1].copy()
         else:
             self._yielding = False
             self._update_state(positions[-1])
@@ -581,7 +543,7 @@ class Leader:
         """Prepare an :meth:`advance` of ``duration`` for a caller that walks it itself:
         plan and prune as :meth:`advance` does (the same draws), then return the walk as
         ``(t_prev, substep, n, legs, i, one_leg, reach2)``: the clock, the substeps, the leg
-        rows ``[t0, px, py, vx, vy]`` (:meth:`_legs_rows`, a view), the current leg's index,
+        table's rows in use (:meth:`_legs_rows`, a view), the current leg's index,
         whether the walk stays on it, and the squared yield reach.
 
         The caller (the environment's compiled step,
@@ -627,58 +589,22 @@ class Leader:
         while True:
             w[W.WAITED], w[W.YIELDING] = self._waited, self._yielding
             w[W.END_T], w[W.M], w[W.CUR] = self._end_t, self._m, self._cur
-            legs = self._leg_table(spare=2 * (times.shape[0] - j) + 1)  # (<= 2 legs a substep)
+            self._reserve(2 * (times.shape[0] - j) + 1)  # (<= 2 legs inserted a substep)
             j = yield_walk(
-                legs, w, positions, times, robot, j, replanned, self._reach2, patience, _EPS_T
+                self._legs, w, positions, times, robot, j, replanned, self._reach2, patience, _EPS_T
             )
-            self._set_leg_table(legs, w)
+            self._m, self._cur = int(w[W.M]), int(w[W.CUR])
+            self._end_t, self._waited = float(w[W.END_T]), float(w[W.WAITED])
+            self._yielding = bool(w[W.YIELDING])
             if j < 0:
                 return
             pos, at = (float(w[W.PX]), float(w[W.PY])), (float(robot[j, 0]), float(robot[j, 1]))
             self._replan_away(float(w[W.T_A]), pos, at, t_new)
             replanned = True
 
-    def _leg_table(self, spare: int) -> FloatArray:
-        """The legs as the rows of :mod:`~trajext_gym.world._yield_kernel` (codes for the
-        kind and the model), with ``spare`` free rows after them."""
-        m = self._m
-        table = np.empty((m + spare, 9))
-        rows = table[:m]
-        rows[:, 0] = self._legs_t0
-        rows[:, 1] = self._legs_t1
-        rows[:, 2:4] = self._legs_p0
-        rows[:, 4:6] = self._legs_v
-        rows[:, 6] = [_KIND_CODES[kind] for kind in self._legs_kind]
-        rows[:, 7] = [_MODEL_CODES[model] for model in self._legs_model]
-        rows[:, 8] = self._legs_heading
-        return table
-
-    def _set_leg_table(self, table: FloatArray, w: FloatArray) -> None:
-        """Take the legs and the walk's state back from :meth:`_leg_table`'s rows after the
-        compiled walk changed them."""
-        m = int(w[W.M])
-        rows = table[:m]
-        cols = rows.T.tolist()
-        self._legs_t0[:] = cols[0]
-        self._legs_t1[:] = cols[1]
-        self._legs_p0[:] = zip(cols[2], cols[3], strict=True)
-        self._legs_v[:] = zip(cols[4], cols[5], strict=True)
-        self._legs_kind[:] = [KINDS[int(c)] for c in cols[6]]
-        self._legs_model[:] = [LEADER_MODELS[int(c)] for c in cols[7]]
-        self._legs_heading[:] = cols[8]
-        while self._geo.shape[0] < m:
-            self._grow()
-        self._geo[:m, 0] = rows[:, 0]  # (the rows [t0, px, py, vx, vy])
-        self._geo[:m, 1:] = rows[:, 2:6]
-        self._m = m
-        self._cur = int(w[W.CUR])
-        self._end_t = float(w[W.END_T])
-        self._waited = float(w[W.WAITED])
-        self._yielding = bool(w[W.YIELDING])
-
     def _leg_index(self, t: float) -> int:
         """Index of the leg holding time ``t`` (the last with ``t0 <= t``)."""
-        return max(0, bisect.bisect_right(self._legs_t0, t) - 1)
+        return max(0, int(np.searchsorted(self._legs[: self._m, L.T0], t, "right")) - 1)
 
     def _replan_away(
         self, t_a: float, pos: tuple[float, float], robot: tuple[float, float], t_new: float
@@ -688,29 +614,22 @@ class Leader:
         assert rng is not None
         cfg = self.config
         i = self._leg_index(t_a)
-        model = self._legs_model[i]
-        keep = i + 1 if self._legs_t0[i] < t_a - _EPS_T else i
-        if (
-            keep == 0
-        ):  # the plan starts at t_a: keep a zero-length yield leg so the window is covered
-            self._legs_t0[0] = self._legs_t1[0] = t_a
-            self._legs_p0[0] = (float(pos[0]), float(pos[1]))
-            self._legs_v[0] = (0.0, 0.0)
-            self._legs_kind[0] = YIELD
-            self._geo[0] = (t_a, pos[0], pos[1], 0.0, 0.0)
+        legs = self._legs
+        model = LEADER_MODELS[int(legs[i, L.MODEL])]
+        keep = i + 1 if legs[i, L.T0] < t_a - _EPS_T else i
+        if keep == 0:  # the plan starts at t_a: keep a zero-length yield leg (the window)
+            legs[0, : L.KIND] = (t_a, pos[0], pos[1], 0.0, 0.0, t_a)
+            legs[0, L.KIND] = _KIND_CODES[YIELD]
             keep = 1
-        for lst in self._leg_lists():
-            del lst[keep:]
         self._m = keep
-        self._legs_t1[-1] = t_a
+        legs[keep - 1, L.T1] = t_a
         self._cur = min(self._cur, keep - 1)
         self._end_pos = (float(pos[0]), float(pos[1]))
         self._end_t = t_a
         self._last_move = None
-        for k in range(len(self._legs_t0) - 1, -1, -1):
-            if self._legs_kind[k] not in _STANDING:
-                (px, py), (vx, vy) = self._legs_p0[k], self._legs_v[k]
-                dt = self._legs_t1[k] - self._legs_t0[k]
+        for t0, px, py, vx, vy, t1, kind, _, _ in reversed(legs[:keep].tolist()):
+            if kind not in _STANDING_CODES:
+                dt = t1 - t0
                 if dt > 0.0:
                     self._last_move = ((px, py), (px + vx * dt, py + vy * dt))
                     break
@@ -746,17 +665,17 @@ class Leader:
         return out[0] if scalar else out
 
     # -- internals ---------------------------------------------------------------------------
-    def _grow(self) -> None:
-        """Double the capacity of the leg rows."""
-        geo = np.empty((2 * self._geo.shape[0], 5))
-        geo[: self._m] = self._geo[: self._m]
-        self._geo = geo
+    def _reserve(self, rows: int) -> None:
+        """Make room for ``rows`` more legs after the plan (the table's capacity doubled)."""
+        need = self._m + rows
+        if need > self._legs.shape[0]:
+            table = np.empty((max(need, 2 * self._legs.shape[0]), L.SIZE))
+            table[: self._m] = self._legs[: self._m]
+            self._legs = table
 
     def _legs_rows(self) -> FloatArray:
-        """The legs as rows ``[t0, px, py, vx, vy]`` ``(m, 5)``, the kernels' layout (a view),
-        kept in step with the leg lists where they change (append, prune, cut, the yield walk).
-        """
-        return self._geo[: self._m]
+        """The leg table's rows in use ``(m, L.SIZE)`` (a view), the kernels' input."""
+        return self._legs[: self._m]
 
     def _eval(self, times: FloatArray) -> FloatArray:
         """Positions ``(N, 2)`` [m] at the times ``(N,)`` [s] (on the last leg with ``t0 <= t``)."""
@@ -767,30 +686,29 @@ class Leader:
     def _update_state(self, position: FloatArray | None = None) -> None:
         t = self.time
         i = self._cur
-        n = len(self._legs_t0)
-        while i + 1 < n and self._legs_t0[i + 1] <= t:
+        legs = self._legs
+        m = self._m
+        while i + 1 < m and legs[i + 1, L.T0] <= t:
             i += 1
-        while i > 0 and self._legs_t0[i] > t:
+        while i > 0 and legs[i, L.T0] > t:
             i -= 1
         self._cur = i
+        t0, px, py, vx, vy, _, _, model, _ = legs[i].tolist()
         if position is None:
-            px, py = self._legs_p0[i]
-            vx, vy = self._legs_v[i]
-            dt = t - self._legs_t0[i]
+            dt = t - t0
             position = np.array([px + vx * dt, py + vy * dt])
         self.position = position.copy()
-        self.velocity = np.array(self._legs_v[i])
-        self.model = self._legs_model[i]
+        self.velocity = np.array([vx, vy])
+        self.model = LEADER_MODELS[int(model)]
 
     def _prune(self, t_keep: float) -> None:
+        """Drop the legs that ended before ``t_keep`` (the last one stays)."""
+        legs, m = self._legs, self._m
         drop = 0
-        while drop + 1 < len(self._legs_t1) and self._legs_t1[drop] < t_keep:
+        while drop + 1 < m and legs[drop, L.T1] < t_keep:
             drop += 1
         if drop:
-            for lst in self._leg_lists():
-                del lst[:drop]
-            m = self._m
-            self._geo[: m - drop] = self._geo[drop:m]
+            legs[: m - drop] = legs[drop:m]
             self._m = m - drop
             self._cur = max(0, self._cur - drop)
 
@@ -843,10 +761,10 @@ class Leader:
             if self.config.leader_mix == "per_episode"
             else -1
         )
-        out = np.empty((_PLAN_ROWS, 9))
+        self._reserve(_PLAN_ROWS)
         consts, cum, walk_tries, reverse_tries = self._plan_consts
         obs, edges, discs, segments, _ = self._leg_check
-        k = plan_legs(
+        m = plan_legs(
             block,
             t,
             state,
@@ -859,15 +777,13 @@ class Leader:
             edges,
             discs,
             segments,
-            out,
+            self._legs[: self._m + _PLAN_ROWS],
+            self._m,
         )
-        if k == NEED_PYTHON:
+        if m == NEED_PYTHON:  # (the rows it wrote after the plan are free rows again)
             return False
         rng.random(int(state[S.DRAWN]))  # the draws the pass used, from the same generator
-        for t0, t1, px, py, vx, vy, kind, model, heading in out[:k].tolist():
-            self._append_leg(
-                t0, t1, (px, py), (vx, vy), KINDS[int(kind)], LEADER_MODELS[int(model)], heading
-            )
+        self._m = m
         sv = state.tolist()
         self._end_pos = (sv[S.END_X], sv[S.END_Y])
         self._end_t, self._heading = sv[S.END_T], sv[S.HEADING]
@@ -899,19 +815,20 @@ class Leader:
         model: str,
         heading: float,
     ) -> None:
-        """Append a leg to the leg lists and rows (the plan's end is the caller's)."""
-        self._legs_t0.append(t0)
-        self._legs_t1.append(t1)
-        self._legs_p0.append(p0)
-        self._legs_v.append(velocity)
-        self._legs_kind.append(kind)
-        self._legs_model.append(model)
-        self._legs_heading.append(heading)
-        m = self._m
-        if m == self._geo.shape[0]:
-            self._grow()
-        self._geo[m] = (t0, p0[0], p0[1], velocity[0], velocity[1])
-        self._m = m + 1
+        """Append a leg to the leg table (the plan's end is the caller's)."""
+        self._reserve(1)
+        self._legs[self._m] = (
+            t0,
+            p0[0],
+            p0[1],
+            velocity[0],
+            velocity[1],
+            t1,
+            _KIND_CODES[kind],
+            _MODEL_CODES[model],
+            heading,
+        )
+        self._m += 1
 
     def _try_leg(self, heading: float, length: float, speed: float, kind: str, model: str) -> bool:
         """Add the leg if ``clear_path`` accepts it.
