@@ -506,13 +506,13 @@ def test_resample_stores_the_generator_and_validates() -> None:
 
 @pytest.mark.parametrize("level", [0, 2])
 def test_the_advance_of_a_caller_equals_advance(level: int) -> None:
-    """``Leader._walk_ahead`` + the caller's walk (``walk_leg`` on one leg, else ``walk_legs``)
-    + ``World._leader_walked`` (the env's compiled motion) leave the leader as
+    """``Leader._walk_ahead`` + the caller's walk (``walk_ahead``: ``walk_leg`` on one leg,
+    else ``walk_legs``) + ``World._leader_walked`` (the env's compiled motion) leave the leader as
     ``World.step_leader`` does, whether the advance stays on its leg, crosses a leg's end or
     plans (the same draws), and hand over to it when the leader yields."""
     import copy
 
-    from trajext_gym.world._leader_kernels import walk_leg, walk_legs
+    from trajext_gym.world._leader_kernels import walk_ahead
 
     base = World(level=level)
     base.reset(np.random.default_rng(level))
@@ -525,15 +525,12 @@ def test_the_advance_of_a_caller_equals_advance(level: int) -> None:
         robot = far if k % near_every else np.repeat(base.leader.position[None, :], 20, axis=0)
         _, ref = base.step_leader(2.0, rng_a, robot_path=robot)
         end_before = fast.leader._end_t
-        t_prev, sub, n, legs, i, one_leg, reach2 = fast.leader._walk_ahead(2.0, rng_b)
+        t_prev, sub, n, legs, i, reach2 = fast.leader._walk_ahead(2.0, rng_b)
         times, positions = np.empty(n), np.empty((n, 2))
-        if one_leg:
-            t0, px, py, vx, vy = legs[i, :5].tolist()
-            k0 = walk_leg(t0, px, py, vx, vy, t_prev, sub, robot, reach2, times, positions)
-        else:
-            k0 = walk_legs(legs, t_prev, sub, robot, reach2, times, positions)
+        one_leg = legs[i, 5] > t_prev + n * sub and legs[i, 0] <= t_prev
+        k0, k_end, drop = walk_ahead(legs, i, t_prev, sub, robot, reach2, times, positions)
         if k0 == -1:
-            fast._leader_walked(rng_b, t_prev, positions, one_leg)
+            fast._leader_walked(rng_b, t_prev, positions, k_end, drop)
             planned = fast.leader._end_t != end_before
             used["planned" if planned else "one leg" if one_leg else "legs"] += 1
         else:
@@ -544,7 +541,7 @@ def test_the_advance_of_a_caller_equals_advance(level: int) -> None:
         assert a.time == b.time and a.position.tolist() == b.position.tolist(), k
         assert a.velocity.tolist() == b.velocity.tolist() and a.is_yielding == b.is_yielding, k
         assert a.waited == b.waited and a.history.tolist() == b.history.tolist(), k
-        assert a.model == b.model, k
+        assert a.model == b.model and a._cur == b._cur, k
         assert [(t0, t1, p.tolist(), v.tolist(), kind) for t0, t1, p, v, kind in a.legs] == [
             (t0, t1, p.tolist(), v.tolist(), kind) for t0, t1, p, v, kind in b.legs
         ], k

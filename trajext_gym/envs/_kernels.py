@@ -13,8 +13,8 @@ it); what it saves is the Python between them (checked public layers and per-ste
 :func:`drive_and_walk` is a step's motion unless the leader yields: the robot's positions on
 its committed segment at the leader's substep times
 (:func:`~trajext_gym.core.polynomial.held_path`'s kernel), the leader's walk on its planned legs
-with the yield pre-test (:func:`~trajext_gym.world._leader_kernels.walk_leg` or ``walk_legs``,
-as ``Leader.advance`` chooses) and, when the leader did not come within yield reach, the
+with the yield pre-test (:func:`~trajext_gym.world._leader_kernels.walk_ahead`, as
+``Leader.advance`` walks) and, when the leader did not come within yield reach, the
 contact test (:func:`~trajext_gym.world._leader_kernels.min_dist2_at_most`).
 
 :func:`sense_and_encode` is what the robot senses at the end of a step and the observation it
@@ -38,7 +38,7 @@ from trajext_gym.core.restrictions import LIMIT_NAMES
 from trajext_gym.core.solver import _affine_next, _affine_restart
 from trajext_gym.envs.observation import _encode_kernel
 from trajext_gym.world._kernels import lidar, segment_clear, sweep
-from trajext_gym.world._leader_kernels import _fill_times, min_dist2_at_most, walk_leg, walk_legs
+from trajext_gym.world._leader_kernels import _fill_times, min_dist2_at_most, walk_ahead
 
 __all__ = ["COLLISION", "OVERFLOW", "drive_and_walk", "evaluate_candidate", "sense_and_encode"]
 
@@ -172,21 +172,21 @@ def drive_and_walk(
     n: int,
     legs: FloatArray,
     i: int,
-    one_leg: bool,
     reach2: float,
     heading: float,
     heading_speed: float,
-) -> tuple[FloatArray, FloatArray, float, FloatArray, int, bool]:
-    """``(robot (n, 2), velocity (2,), heading, leader (n, 2), k0, contact)`` of ``n`` substeps
-    from ``t_prev`` (times ``sub * (j + 1) + t_prev``, the last exactly ``t_prev + n * sub``).
+) -> tuple[FloatArray, FloatArray, float, FloatArray, int, int, int, bool]:
+    """``(robot (n, 2), velocity (2,), heading, leader (n, 2), k0, k_end, drop, contact)`` of
+    ``n`` substeps from ``t_prev`` (times ``sub * (j + 1) + t_prev``, the last exactly
+    ``t_prev + n * sub``).
 
     The robot drives ``coeffs`` (from ``seg_t0``, held at its end after ``seg_t_end``; no rows:
     it stands at ``(hold_x, hold_y)``), its velocity taken at ``t_velocity``; its heading
     becomes the velocity's direction if its speed (``math.hypot``'s float) exceeds
-    ``heading_speed``, else stays ``heading``. The leader walks
-    its leg table's rows ``legs`` (columns ``_leader_kernels.L``): leg ``i`` alone if ``one_leg``, as
-    ``Leader.advance`` does (the arguments from ``t_prev`` on are those
-    ``Leader._walk_ahead`` returns); ``k0`` is the first substep within ``reach2`` (squared
+    ``heading_speed``, else stays ``heading``. The leader walks its leg table's rows ``legs``
+    from leg ``i`` as :func:`~trajext_gym.world._leader_kernels.walk_ahead` does (the
+    arguments from ``t_prev`` on are those ``Leader._walk_ahead`` returns), which gives
+    ``k0``, ``k_end`` and ``drop``; ``k0`` is the first substep within ``reach2`` (squared
     yield reach) of the robot, -1 if none (then ``contact``: some substep's squared centre
     distance is <= ``contact2``; else the leader must yield and ``contact`` is not computed).
     """
@@ -201,17 +201,13 @@ def drive_and_walk(
     else:
         _held_path_kernel(coeffs, seg_t0, seg_t_end, times, t_velocity, robot, vel)
     leader = np.empty((n, 2))
-    if one_leg:
-        t0, px, py, vx, vy = legs[i, 0], legs[i, 1], legs[i, 2], legs[i, 3], legs[i, 4]
-        k0 = walk_leg(t0, px, py, vx, vy, t_prev, sub, robot, reach2, times, leader)
-    else:
-        k0 = walk_legs(legs, t_prev, sub, robot, reach2, times, leader)
+    k0, k_end, drop = walk_ahead(legs, i, t_prev, sub, robot, reach2, times, leader)
     contact = False
     if k0 == -1:
         contact = min_dist2_at_most(robot, leader, contact2)
     if py_hypot(vel[0], vel[1]) > heading_speed:
         heading = math.atan2(vel[1], vel[0])
-    return robot, vel, heading, leader, k0, contact
+    return robot, vel, heading, leader, k0, k_end, drop, contact
 
 
 @njit

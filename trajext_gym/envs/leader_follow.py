@@ -916,10 +916,10 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         cfg, world = self.config, self.world
         t1 = t0 + cfg.dt
         rng = self.np_random
-        t_prev, sub, n, legs, i, one_leg, reach2 = world.leader._walk_ahead(cfg.dt, rng)
+        t_prev, sub, n, legs, i, reach2 = world.leader._walk_ahead(cfg.dt, rng)
         seg = ext.current_segment
         hx, hy = ext.stop_point
-        robot_path, velocity, heading, leader_path, k0, contact = drive_and_walk(
+        robot_path, velocity, heading, leader_path, k0, k_end, drop, contact = drive_and_walk(
             self._no_coeffs if seg is None else seg.coeffs,
             0.0 if seg is None else seg.t0,
             0.0 if seg is None else seg.t_end,
@@ -932,13 +932,12 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             n,
             legs,
             i,
-            one_leg,
             reach2,
             self._heading,
             _HEADING_SPEED,
         )
         if k0 == -1:
-            world._leader_walked(rng, t_prev, leader_path, one_leg)
+            world._leader_walked(rng, t_prev, leader_path, k_end, drop)
         else:  # the leader yields: the general advance (it walks the same legs again)
             _, leader_path = world.step_leader(cfg.dt, rng, robot_path=robot_path)
             contact = world.leader_contact(robot_path, leader_path)

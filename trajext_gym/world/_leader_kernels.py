@@ -19,7 +19,15 @@ import numpy as np
 
 from trajext_gym._jit import njit
 
-__all__ = ["L", "all_finite", "eval_legs", "min_dist2_at_most", "walk_leg", "walk_legs"]
+__all__ = [
+    "L",
+    "all_finite",
+    "eval_legs",
+    "min_dist2_at_most",
+    "walk_ahead",
+    "walk_leg",
+    "walk_legs",
+]
 
 
 class L(IntEnum):
@@ -121,6 +129,53 @@ def walk_legs(
         positions[j, 0] = legs[k, 1] + legs[k, 3] * dt
         positions[j, 1] = legs[k, 2] + legs[k, 4] * dt
     return _first_within(positions, robot, reach2)
+
+
+@njit
+def walk_ahead(
+    legs: np.ndarray,
+    i: int,
+    t_prev: float,
+    sub: float,
+    robot: np.ndarray,
+    reach2: float,
+    times: np.ndarray,
+    positions: np.ndarray,
+) -> tuple[int, int, int]:
+    """One advance of the leader from ``t_prev`` on the leg table's rows in use ``legs``,
+    ``i`` being the current leg: :func:`walk_leg` on leg ``i`` when the advance ends before
+    it does, else :func:`walk_legs` (the same floats either way).
+
+    Returns ``(k0, k_end, drop)``: ``k0`` as :func:`walk_legs` (``-2``: ``robot`` not finite,
+    nothing else computed); ``k_end`` the leg holding the advance's end; ``drop`` how many
+    legs at the front ended before ``t_prev`` (the last leg is never counted), which the
+    leader prunes.
+    """
+    n = times.shape[0]
+    t_new = t_prev + n * sub  # (the last substep time, as _fill_times sets it)
+    if legs[i, L.T1] > t_new and legs[i, L.T0] <= t_prev:
+        k0 = walk_leg(
+            legs[i, L.T0],
+            legs[i, L.PX],
+            legs[i, L.PY],
+            legs[i, L.VX],
+            legs[i, L.VY],
+            t_prev,
+            sub,
+            robot,
+            reach2,
+            times,
+            positions,
+        )
+        k_end = i
+    else:
+        k0 = walk_legs(legs, t_prev, sub, robot, reach2, times, positions)
+        k_end = _leg_of(legs, t_new, 0)
+    m = legs.shape[0]
+    drop = 0
+    while drop + 1 < m and legs[drop, L.T1] < t_prev:
+        drop += 1
+    return k0, k_end, drop
 
 
 @njit

@@ -58,8 +58,7 @@ from trajext_gym.world._leader_kernels import (
     all_finite,
     eval_legs,
     min_dist2_at_most,
-    walk_leg,
-    walk_legs,
+    walk_ahead,
 )
 from trajext_gym.world._planner_kernel import KINDS, NEED_PYTHON, P, S, plan_legs
 from trajext_gym.world._yield_kernel import W, yield_walk
@@ -353,7 +352,7 @@ class Leader:
     @property
     def is_standing(self) -> bool:
         """True while the leader pauses (zero velocity), including while it waits for the robot."""
-        return self._yielding or self._legs[self._cur, L.KIND] in _STANDING_CODES
+        return self._yielding or self._legs.item(self._cur, L.KIND) in _STANDING_CODES
 
     @property
     def is_yielding(self) -> bool:
@@ -434,7 +433,7 @@ class Leader:
         (see :meth:`substep_times`); the leader then yields to the robot (module docstring).
         A wrong shape or a non-finite value raises ``ValueError`` before anything changes.
 
-        Cost: one compiled kernel (:func:`~trajext_gym.world._leader_kernels.walk_legs`) fills
+        Cost: one compiled kernel (:func:`~trajext_gym.world._leader_kernels.walk_ahead`) fills
         the times and positions and makes the vectorised yield pre-test; legs are planned (rows
         added to the leg table) only when the advance runs past the plan.
         """
@@ -448,45 +447,25 @@ class Leader:
                 raise ValueError(
                     f"robot_path must have shape ({n}, 2) (one robot position per leader substep), got {robot.shape}"
                 )
-        t_prev = self.time
-        t_new = t_prev + n * self._sub
-        if robot_path is not None and (self._end_t < t_new or self._legs[0, L.T1] < t_prev):
-            # planning and pruning change the state: check the robot path first
+        if robot_path is not None and self._end_t < self.time + n * self._sub:
+            # planning changes the state: check the robot path first
             if not all_finite(robot):
                 raise ValueError("robot_path must be finite")
-        one_leg = self._plan_walk(t_prev, t_new, rng)
+        t_prev, sub, n, legs, i, reach2 = self._walk_ahead(duration, rng)
         times = np.empty(n)
         positions = np.empty((n, 2))
-        i = self._cur
-        if one_leg:
-            t0, px, py, vx, vy = self._legs[i, : L.T1].tolist()
-            k0 = walk_leg(
-                t0,
-                px,
-                py,
-                vx,
-                vy,
-                t_prev,
-                self._sub,
-                robot,
-                self._reach2,
-                times,
-                positions,
-            )
-        else:
-            k0 = walk_legs(
-                self._legs_rows(), t_prev, self._sub, robot, self._reach2, times, positions
-            )
+        k0, k_end, drop = walk_ahead(legs, i, t_prev, sub, robot, reach2, times, positions)
         if k0 == -2:  # the kernel checked the robot path first: nothing changed
             raise ValueError("robot_path must be finite")
         if k0 == -1:
-            self._walked(rng, t_prev, positions, one_leg)
+            self._walked(rng, t_prev, positions, k_end, drop)
             return times, positions
         # a planned substep comes within yield reach: walk them one by one from there
         if rng is not None:
             self._rng = rng
+        self._prune(drop)
         self._window_start = t_prev
-        self.time = t_new
+        self.time = t_new = t_prev + n * sub
         self._yield_walk(positions, times, robot, t_prev, t_new, k0)
         self._history.append(positions)
         self._update_state(positions[-1])
@@ -494,71 +473,59 @@ class Leader:
             self.velocity = np.zeros(2)
         return times, positions
 
-    def _plan_walk(self, t_prev: float, t_new: float, rng: np.random.Generator | None) -> bool:
-        """Before the walk of an advance from ``t_prev`` to ``t_new``: plan legs up to
-        ``t_new`` and prune the legs that ended before ``t_prev``; returns whether the walk
-        lies on the current leg, which stays current (``one_leg``)."""
-        plan = self._end_t < t_new
-        legs = self._legs
-        if plan or legs[0, L.T1] < t_prev:
-            if rng is not None:
-                self._rng = rng
-            if plan:
-                self._ensure_planned(t_new)
-                legs = self._legs  # (planning may have grown the table)
-            if legs[0, L.T1] < t_prev:
-                self._prune(t_prev)
-        i = self._cur
-        return legs[i, L.T1] > t_new and legs[i, L.T0] <= t_prev
-
     def _walked(
         self,
         rng: np.random.Generator | None,
         t_prev: float,
         positions: FloatArray,
-        one_leg: bool,
+        k_end: int,
+        drop: int,
     ) -> None:
         """End an advance from ``t_prev`` that walked to ``positions (n, 2)`` (a fresh array)
-        without coming within yield reach: the clock moves ``n`` substeps on. ``one_leg``: the
-        walk stayed on the current leg (:meth:`_plan_walk`)."""
+        without coming within yield reach: the clock moves ``n`` substeps on, leg ``k_end``
+        becomes the current one and the first ``drop`` legs are pruned (as
+        :func:`~trajext_gym.world._leader_kernels.walk_ahead` returns them)."""
         if rng is not None:
             self._rng = rng
         self._window_start = t_prev
         self.time = t_prev + positions.shape[0] * self._sub
         self._history.append(positions)
-        if one_leg:
-            self.position = positions[-1].copy()
-            if self._yielding:  # moving again: the velocity was zeroed while waiting
-                self._yielding = False
-                self.velocity = self._legs[self._cur, L.VX : L.T1].copy()
-        else:
+        self.position = positions[-1].copy()
+        if k_end != self._cur or self._yielding:  # on another leg, or moving again
             self._yielding = False
-            self._update_state(positions[-1])
+            self._cur = k_end
+            vx, vy, _, _, model = self._legs[k_end, L.VX : L.HEADING].tolist()
+            self.velocity = np.array([vx, vy])
+            self.model = LEADER_MODELS[int(model)]
         self._waited = 0.0
+        self._prune(drop)
 
     # -- the advance of a caller that walks the legs itself ------------------------------------
     def _walk_ahead(
         self, duration: float, rng: np.random.Generator | None
-    ) -> tuple[float, float, int, FloatArray, int, bool, float]:
-        """Prepare an :meth:`advance` of ``duration`` for a caller that walks it itself:
-        plan and prune as :meth:`advance` does (the same draws), then return the walk as
-        ``(t_prev, substep, n, legs, i, one_leg, reach2)``: the clock, the substeps, the leg
-        table's rows in use (:meth:`_legs_rows`, a view), the current leg's index,
-        whether the walk stays on it, and the squared yield reach.
+    ) -> tuple[float, float, int, FloatArray, int, float]:
+        """Prepare an advance of ``duration``: plan the legs it needs (the draws of
+        :meth:`advance`), then return ``(t_prev, substep, n, legs, i, reach2)``: the clock,
+        the substeps, the leg table's rows in use (:meth:`_legs_rows`, a view), the current
+        leg's index and the squared yield reach, the arguments of
+        :func:`~trajext_gym.world._leader_kernels.walk_ahead` after the output arrays.
 
-        The caller (the environment's compiled step,
-        :func:`~trajext_gym.envs._kernels.drive_and_walk`) walks leg ``i`` as
-        :func:`~trajext_gym.world._leader_kernels.walk_leg` does if ``one_leg``, else the rows
-        as :func:`~trajext_gym.world._leader_kernels.walk_legs` does; if no substep came within
-        yield reach of the robot, it ends the advance with :meth:`_walked`, otherwise it calls
-        :meth:`advance`, which has nothing left to plan, walks the same legs and yields.
+        :meth:`advance` walks with that kernel; a caller that walks the leader itself (the
+        environment's compiled step, :func:`~trajext_gym.envs._kernels.drive_and_walk`) ends
+        the advance with :meth:`_walked` if no substep came within yield reach of the robot,
+        otherwise calls :meth:`advance`, which has nothing left to plan, walks the same legs
+        and yields.
         """
         n = self._substeps(duration)
         if self._rng is None:
             raise ValueError("Leader.advance called before reset")
         t_prev = self.time
-        one_leg = self._plan_walk(t_prev, t_prev + n * self._sub, rng)
-        return t_prev, self._sub, n, self._legs_rows(), self._cur, one_leg, self._reach2
+        t_new = t_prev + n * self._sub
+        if self._end_t < t_new:
+            if rng is not None:
+                self._rng = rng
+            self._ensure_planned(t_new)
+        return t_prev, self._sub, n, self._legs_rows(), self._cur, self._reach2
 
     # -- yielding ------------------------------------------------------------------------------
     def _yield_walk(
@@ -701,14 +668,11 @@ class Leader:
         self.velocity = np.array([vx, vy])
         self.model = LEADER_MODELS[int(model)]
 
-    def _prune(self, t_keep: float) -> None:
-        """Drop the legs that ended before ``t_keep`` (the last one stays)."""
-        legs, m = self._legs, self._m
-        drop = 0
-        while drop + 1 < m and legs[drop, L.T1] < t_keep:
-            drop += 1
+    def _prune(self, drop: int) -> None:
+        """Drop the first ``drop`` legs (ended before the last advance began)."""
         if drop:
-            legs[: m - drop] = legs[drop:m]
+            m = self._m
+            self._legs[: m - drop] = self._legs[drop:m]
             self._m = m - drop
             self._cur = max(0, self._cur - drop)
 

@@ -381,11 +381,12 @@ class World:
         rng: np.random.Generator | None,
         t_prev: float,
         positions: FloatArray,
-        one_leg: bool,
+        k_end: int,
+        drop: int,
     ) -> None:
         """:meth:`step_leader` for a caller that walked the leader itself
         (:meth:`Leader._walk_ahead`, then :meth:`Leader._walked`)."""
-        self.leader._walked(rng, t_prev, positions, one_leg)
+        self.leader._walked(rng, t_prev, positions, k_end, drop)
         self._dirty = True
 
     def resample_leader(
