@@ -194,7 +194,7 @@ def _reference_positions(legs: np.ndarray, times: np.ndarray) -> np.ndarray:
 
 
 def test_leg_kernels_match_the_numpy_evaluation_bit_for_bit() -> None:
-    from trajext_gym.world._leader_kernels import eval_legs, walk_leg, walk_legs
+    from trajext_gym.world._leader_kernels import eval_legs, walk_ahead, walk_leg, walk_legs
 
     rng = np.random.default_rng(3)
     for _ in range(200):
@@ -223,9 +223,20 @@ def test_leg_kernels_match_the_numpy_evaluation_bit_for_bit() -> None:
         # one leg: the scalar kernel gives the same as the packed one
         one = legs[:1]
         t2, p2 = np.empty(n), np.empty((n, 2))
-        k1 = walk_leg(*one[0].tolist(), t_prev, 0.1, robot, 4.0, t2, p2)
+        k1 = walk_leg(one, 0, t_prev, 0.1, robot, 4.0, t2, p2)
         np.testing.assert_array_equal(p2, _reference_positions(one, times))
         assert k1 == walk_legs(one, t_prev, 0.1, robot, 4.0, t2, p2)
+        # the leg table's walk: the same positions, the end's leg and the legs ended before
+        table = np.zeros((m, 9))
+        table[:, :5], table[:, 5] = legs, t0s + durations
+        i = max(int(np.searchsorted(t0s, t_prev, side="right")) - 1, 0)
+        t3, p3 = np.empty(n), np.empty((n, 2))
+        k2, k_end, drop = walk_ahead(table, i, t_prev, 0.1, robot, 4.0, t3, p3)
+        np.testing.assert_array_equal(p3, expected)
+        assert k2 == k0
+        assert k_end == max(int(np.searchsorted(t0s, t_prev + n * 0.1, side="right")) - 1, 0)
+        ended = (t0s + durations)[:-1] < t_prev
+        assert drop == (int(np.argmin(ended)) if not ended.all() else m - 1)
     bad = np.zeros((3, 2))
     bad[1, 0] = np.inf
     assert walk_legs(legs, 0.0, 0.1, bad, 1.0, np.empty(3), np.empty((3, 2))) == -2

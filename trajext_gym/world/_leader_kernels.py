@@ -77,11 +77,8 @@ def _fill_times(t_prev: float, sub: float, times: np.ndarray) -> None:
 
 @njit
 def walk_leg(
-    t0: float,
-    px: float,
-    py: float,
-    vx: float,
-    vy: float,
+    legs: np.ndarray,
+    i: int,
     t_prev: float,
     sub: float,
     robot: np.ndarray,
@@ -89,11 +86,11 @@ def walk_leg(
     times: np.ndarray,
     positions: np.ndarray,
 ) -> int:
-    """:func:`walk_legs` for an advance lying on one leg (start time ``t0``, start ``(px, py)``,
-    velocity ``(vx, vy)``): no leg table needed."""
+    """:func:`walk_legs` for an advance lying on leg ``i`` alone (no search for the legs)."""
     if not all_finite(robot):
         return -2
     _fill_times(t_prev, sub, times)
+    t0, px, py, vx, vy = legs[i, L.T0], legs[i, L.PX], legs[i, L.PY], legs[i, L.VX], legs[i, L.VY]
     for j in range(times.shape[0]):
         dt = times[j] - t0
         positions[j, 0] = px + vx * dt
@@ -154,19 +151,7 @@ def walk_ahead(
     n = times.shape[0]
     t_new = t_prev + n * sub  # (the last substep time, as _fill_times sets it)
     if legs[i, L.T1] > t_new and legs[i, L.T0] <= t_prev:
-        k0 = walk_leg(
-            legs[i, L.T0],
-            legs[i, L.PX],
-            legs[i, L.PY],
-            legs[i, L.VX],
-            legs[i, L.VY],
-            t_prev,
-            sub,
-            robot,
-            reach2,
-            times,
-            positions,
-        )
+        k0 = walk_leg(legs, i, t_prev, sub, robot, reach2, times, positions)
         k_end = i
     else:
         k0 = walk_legs(legs, t_prev, sub, robot, reach2, times, positions)
