@@ -494,11 +494,12 @@ class Leader:
         if k_end != self._cur or self._yielding:  # on another leg, or moving again
             self._yielding = False
             self._cur = k_end
-            vx, vy, _, _, model = self._legs[k_end, L.VX : L.HEADING].tolist()
-            self.velocity = np.array([vx, vy])
-            self.model = LEADER_MODELS[int(model)]
+            legs = self._legs
+            self.velocity = legs[k_end, L.VX : L.T1].copy()
+            self.model = LEADER_MODELS[int(legs.item(k_end, L.MODEL))]
         self._waited = 0.0
-        self._prune(drop)
+        if drop:
+            self._prune(drop)
 
     # -- the advance of a caller that walks the legs itself ------------------------------------
     def _walk_ahead(
