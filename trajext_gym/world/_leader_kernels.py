@@ -4,9 +4,9 @@ The leader's planned legs are the rows of one table, sorted by start time, whose
 :class:`L`: ``[t0, px, py, vx, vy, t1, kind, model, heading]`` (start time [s], start position
 [m], velocity [m/s], end time [s], the kind's index into
 :data:`~trajext_gym.world._planner_kernel.KINDS`, the motion model's into ``LEADER_MODELS``,
-the heading [rad] of the last moving leg). These kernels read the first five. The position at time
-``t`` is that of the last leg with ``t0 <= t`` (the first leg for earlier times):
-``p0 + v * (t - t0)``, the same IEEE operations in the same order as the numpy expression
+the heading [rad] of the last moving leg). The walks read the first five columns
+(:func:`walk_ahead` also the end time). The position at time ``t`` is that of the last leg
+with ``t0 <= t`` (the first leg for earlier times): ``p0 + v * (t - t0)``, the same IEEE operations in the same order as the numpy expression
 ``p0s[i] + vs[i] * (times - t0s[i])[:, None]`` with ``i = searchsorted(t0s, times, "right") - 1``
 it replaces, so the results are equal bit for bit.
 """
