@@ -175,10 +175,15 @@ def drive_and_walk(
     reach2: float,
     heading: float,
     heading_speed: float,
-) -> tuple[FloatArray, FloatArray, float, FloatArray, int, int, int, bool]:
-    """``(robot (n, 2), velocity (2,), heading, leader (n, 2), k0, k_end, drop, contact)`` of
-    ``n`` substeps from ``t_prev`` (times ``sub * (j + 1) + t_prev``, the last exactly
-    ``t_prev + n * sub``).
+    robot: FloatArray,
+    vel: FloatArray,
+    leader: FloatArray,
+) -> tuple[float, int, int, int, bool]:
+    """``(heading, k0, k_end, drop, contact)`` of ``n`` substeps from ``t_prev`` (times
+    ``sub * (j + 1) + t_prev``, the last exactly ``t_prev + n * sub``); the robot's positions
+    go into ``robot (n, 2)``, its velocity into ``vel (2,)`` (zeros given), the leader's
+    positions into ``leader (n, 2)`` (the caller allocates them: returning new arrays to
+    Python costs more than allocating them there).
 
     The robot drives ``coeffs`` (from ``seg_t0``, held at its end after ``seg_t_end``; no rows:
     it stands at ``(hold_x, hold_y)``), its velocity taken at ``t_velocity``; its heading
@@ -192,22 +197,19 @@ def drive_and_walk(
     """
     times = np.empty(n)
     _fill_times(t_prev, sub, times)
-    robot = np.empty((n, 2))
-    vel = np.zeros(2)
     if coeffs.shape[0] == 0:
         for k in range(n):
             robot[k, 0] = hold_x
             robot[k, 1] = hold_y
     else:
         _held_path_kernel(coeffs, seg_t0, seg_t_end, times, t_velocity, robot, vel)
-    leader = np.empty((n, 2))
     k0, k_end, drop = walk_ahead(legs, i, t_prev, sub, robot, reach2, times, leader)
     contact = False
     if k0 == -1:
         contact = min_dist2_at_most(robot, leader, contact2)
     if py_hypot(vel[0], vel[1]) > heading_speed:
         heading = math.atan2(vel[1], vel[0])
-    return robot, vel, heading, leader, k0, k_end, drop, contact
+    return heading, k0, k_end, drop, contact
 
 
 @njit
@@ -240,9 +242,11 @@ def sense_and_encode(
     prev_rejected: float,
     prev_action: FloatArray,
     waypoints: FloatArray,
-) -> tuple[float, bool, FloatArray]:
-    """``(distance to the leader, visible, lidar ranges)`` of the robot at ``robot (2,)``
-    heading ``(c, s)`` (cosine, sine), and its observation into ``o`` (float32).
+    ranges: FloatArray,
+) -> tuple[float, bool]:
+    """``(distance to the leader, visible)`` of the robot at ``robot (2,)`` heading ``(c, s)``
+    (cosine, sine), its lidar ranges into ``ranges (K,)`` and its observation into ``o``
+    (float32).
 
     The distance is ``math.hypot``'s float (:func:`~trajext_gym._pymath.py_hypot`). The leader
     at ``leader (2,)`` with velocity ``leader_velocity`` is visible when its distance is within
@@ -254,7 +258,7 @@ def sense_and_encode(
     px, py, lx, ly = robot[0], robot[1], leader[0], leader[1]
     distance = py_hypot(lx - px, ly - py)
     visible = distance <= sight_range and segment_clear(obs, edges, discs, px, py, lx, ly)
-    ranges = lidar(obs, edges, discs, px, py, c, s, units, length, width, height)
+    lidar(obs, edges, discs, px, py, c, s, units, length, width, height, ranges)
     sight, sight_velocity, age = (
         (leader, leader_velocity, 0.0) if visible else (seen, seen_velocity, seen_age)
     )
@@ -282,4 +286,4 @@ def sense_and_encode(
         prev_action,
         waypoints,
     )
-    return distance, visible, ranges
+    return distance, visible

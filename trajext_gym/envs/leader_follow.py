@@ -919,7 +919,8 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         t_prev, sub, n, legs, i, reach2 = world.leader._walk_ahead(cfg.dt, rng)
         seg = ext.current_segment
         hx, hy = ext.stop_point
-        robot_path, velocity, heading, leader_path, k0, k_end, drop, contact = drive_and_walk(
+        robot_path, velocity, leader_path = np.empty((n, 2)), np.zeros(2), np.empty((n, 2))
+        heading, k0, k_end, drop, contact = drive_and_walk(
             self._no_coeffs if seg is None else seg.coeffs,
             0.0 if seg is None else seg.t0,
             0.0 if seg is None else seg.t_end,
@@ -935,6 +936,9 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             reach2,
             self._heading,
             _HEADING_SPEED,
+            robot_path,
+            velocity,
+            leader_path,
         )
         if k0 == -1:
             world._leader_walked(rng, t_prev, leader_path, k_end, drop)
@@ -971,7 +975,8 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         start, scale, bounds = self._codec_tables
         tables, edges, discs, rays, length, width, height = self._scene_args()[1]
         obs = np.empty(self.codec.size, dtype=np.float32)
-        distance, visible, lidar = sense_and_encode(
+        lidar = np.empty(rays.shape[0])
+        distance, visible = sense_and_encode(
             self._pos,
             self._vel,
             lp,
@@ -1000,6 +1005,7 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             1.0 if rejected else 0.0,
             action,
             self._waypoints_ahead(ext, t),
+            lidar,
         )
         if visible:
             self._seen_position = lp.copy()

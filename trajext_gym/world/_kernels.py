@@ -31,10 +31,11 @@ from trajext_gym._jit import njit
 from trajext_gym._pymath import py_hypot
 
 __all__ = [
-    "accept_greedy",
     "cast_obstacle",
     "chords",
     "clearance",
+    "geometry_tables",
+    "layout_rows",
     "lidar",
     "obstacle_distance",
     "point_clearance",
@@ -205,15 +206,16 @@ def lidar(
     length: float,
     width: float,
     height: float,
-) -> np.ndarray:
-    """Ranges [m] ``(K,)`` from ``(ox, oy)`` (inside the arena, outside every obstacle) along
-    the rays ``rot(c, s) units[k]`` (unit vectors ``(K, 2)``), clipped to ``length``.
+    out: np.ndarray,
+) -> None:
+    """Ranges [m] ``(K,)`` into ``out`` from ``(ox, oy)`` (inside the arena, outside every
+    obstacle) along the rays ``rot(c, s) units[k]`` (unit vectors ``(K, 2)``), clipped to
+    ``length``.
 
     The arena's inner faces analytically, then per ray every obstacle whose bounding circle the
     ray (of ``length``) meets: :func:`cast_obstacle` with ``d = length * unit``.
     """
     nk = units.shape[0]
-    out = np.empty(nk)
     no = obs.shape[0]
     # obstacles within reach of the origin: their bounding circle's centre relative to it
     near = np.empty(no, dtype=np.int64)
@@ -256,7 +258,6 @@ def lidar(
             if alpha <= 1.0:
                 r = min(r, alpha * length)
         out[k] = r
-    return out
 
 
 @njit
@@ -597,32 +598,166 @@ def sweep(
 
 
 @njit
-def accept_greedy(
-    xs: FloatArray,
-    ys: FloatArray,
-    rb: FloatArray,
-    fits: BoolArray,
+def layout_rows(
+    u: FloatArray,
+    cum: FloatArray,
+    box_lo: float,
+    box_hi: float,
+    wall_lo: float,
+    wall_hi: float,
+    width_lo: float,
+    width_hi: float,
+    circle_lo: float,
+    circle_hi: float,
     gap: float,
-    accepted: IntArray,
+    arena_w: float,
+    arena_h: float,
+    out: FloatArray,
 ) -> int:
-    """The layout generator's greedy scan: candidate j (in order, if ``fits[j]``) is accepted
-    when its distance to every accepted i, ``math.hypot`` as CPython computes it
-    (:func:`~trajext_gym._pymath.py_hypot`), is >= ``(rb[j] + gap) + rb[i]``; the indices go
-    into ``accepted`` until it is full. Returns how many were accepted."""
+    """The layout generator's candidates and greedy scan: rows ``[kind, x, y, angle, size0,
+    size1]`` of the accepted obstacles into ``out (wanted, 6)``; returns how many.
+
+    Candidate j takes its 6 uniforms ``u[j]``: the kind (0 box, 1 wall, 2 circle) where
+    ``u[j, 0]`` falls among the cumulative probabilities ``cum`` (``np.searchsorted(...,
+    side="right")``, at most 2), its sizes (a box's width and height, a wall's length and
+    thickness, a circle's diameter twice), angle (0 for a circle), bounding radius ``rb``
+    (a box's ``0.5 * np.hypot`` of its sizes) and centre, ``gap + rb`` inside the arena
+    (``rb + gap + (W - 2 (rb + gap)) * u``). In order, a candidate that fits in the arena
+    is accepted when its distance to every accepted one, ``math.hypot`` as CPython computes
+    it (:func:`~trajext_gym._pymath.py_hypot`), is >= ``(rb_j + gap) + rb_i``, until ``out``
+    is full. The floats of the numpy formulation, element by element."""
+    wanted = out.shape[0]
+    rbs = np.empty(wanted)
     k = 0
-    for j in range(xs.shape[0]):
-        if k >= accepted.shape[0]:
+    for j in range(u.shape[0]):
+        if k >= wanted:
             break
-        if not fits[j]:
+        kind = 0
+        for c in range(cum.shape[0]):
+            if cum[c] <= u[j, 0]:
+                kind = c + 1
+        kind = min(kind, 2)
+        if kind == 0:
+            a = box_lo + (box_hi - box_lo) * u[j, 1]
+            b = box_lo + (box_hi - box_lo) * u[j, 2]
+            rb = 0.5 * np.hypot(a, b)  # (numpy's, libm's: not py_hypot)
+        elif kind == 1:
+            a = wall_lo + (wall_hi - wall_lo) * u[j, 1]
+            b = width_lo + (width_hi - width_lo) * u[j, 2]
+            rb = 0.5 * (a + b)
+        else:
+            a = 2.0 * (circle_lo + (circle_hi - circle_lo) * u[j, 1])
+            b = a
+            rb = 0.5 * a
+        lo = rb + gap
+        if not (arena_w - lo >= lo and arena_h - lo >= lo):
             continue
-        x, y, rgj = xs[j], ys[j], rb[j] + gap
+        x = lo + (arena_w - 2.0 * lo) * u[j, 4]
+        y = lo + (arena_h - 2.0 * lo) * u[j, 5]
         clear = True
-        for c in range(k):
-            i = accepted[c]
-            if py_hypot(x - xs[i], y - ys[i]) < rgj + rb[i]:
+        for i in range(k):
+            if py_hypot(x - out[i, 1], y - out[i, 2]) < lo + rbs[i]:
                 clear = False
                 break
         if clear:
-            accepted[k] = j
+            row = out[k]
+            row[0], row[1], row[2] = float(kind), x, y
+            row[3] = 0.0 if kind == 2 else math.pi * u[j, 3]
+            row[4], row[5] = a, b
+            rbs[k] = rb
             k += 1
     return k
+
+
+@njit
+def _edge_row_into(
+    edges: np.ndarray, e: int, a0: float, a1: float, b0: float, b1: float, r: float, idx: int
+) -> None:
+    """Row ``e`` of the edge table: ``[v0x, v0y, Ax, Ay, C, R0x, R0y, ux, uy, L, r, owner]`` of
+    the edge ``(a0, a1) -> (b0, b1)`` of radius ``r`` of obstacle ``idx``."""
+    e0, e1 = b0 - a0, b1 - a1
+    length = py_hypot(e0, e1)
+    ax, ay = e1, -e0
+    row = edges[e]
+    row[0], row[1], row[2], row[3] = a0, a1, ax, ay
+    row[4], row[5], row[6] = a0 * ax + a1 * ay, -a1, a0
+    row[7], row[8], row[9], row[10], row[11] = e0 / length, e1 / length, length, r, float(idx)
+
+
+@njit
+def geometry_tables(
+    rows: np.ndarray, pad: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(obs (n, 12), edges (E, 12), discs (n, 6), bounding radii (n,))`` of the obstacles
+    ``rows (n, 6)`` = ``[kind (0 box, 1 wall, 2 circle), cx, cy, angle, size0, size1]``, in the
+    layouts of the module docstring; ``pad`` is added to each bounding radius in ``obs``.
+
+    The floats of ``Obstacle.vertices``, ``.radius`` and ``.bounding_radius`` (``math.hypot`` as
+    CPython computes it, :func:`~trajext_gym._pymath.py_hypot`): a box's 4 edges counter-
+    clockwise, a wall's 2 sides (radius half its thickness) and its end caps as a disc row."""
+    n = rows.shape[0]
+    ne = 0
+    for i in range(n):
+        k = rows[i, 0]
+        ne += 4 if k == 0.0 else (2 if k == 1.0 else 0)
+    obs = np.zeros((n, 12))
+    edges = np.empty((ne, 12))
+    discs = np.zeros((n, 6))
+    bound = np.empty(n)
+    e = 0
+    for i in range(n):
+        k, cx, cy, angle, s0, s1 = (
+            rows[i, 0],
+            rows[i, 1],
+            rows[i, 2],
+            rows[i, 3],
+            rows[i, 4],
+            rows[i, 5],
+        )
+        e0 = e
+        o = obs[i]
+        if k == 2.0:  # circle
+            r = 0.5 * s0
+            bound[i] = r
+            o[3], o[4], o[5], o[6] = 2.0, cx, cy, r
+            d = discs[i]
+            d[0], d[1], d[4], d[5] = cx, cy, r, 1.0
+        else:
+            ux, uy = math.cos(angle), math.sin(angle)
+            vx, vy = -uy, ux
+            if k == 1.0:  # wall
+                half, r = 0.5 * s0, 0.5 * s1
+                ax, ay = cx - half * ux, cy - half * uy
+                bx, by = cx + half * ux, cy + half * uy
+                _edge_row_into(edges, e, ax, ay, bx, by, r, i)
+                _edge_row_into(edges, e + 1, bx, by, ax, ay, r, i)
+                e += 2
+                dx, dy = bx - ax, by - ay
+                bound[i] = 0.5 * s0 + 0.5 * s1
+                o[3], o[4], o[5], o[6], o[7], o[8] = 1.0, ax, ay, dx, dy, r
+                o[9] = 1.0 / (dx * dx + dy * dy)
+                d = discs[i]
+                d[0], d[1], d[2], d[3], d[4], d[5] = ax, ay, bx, by, r, 2.0
+            else:  # box
+                hw, hh = 0.5 * s0, 0.5 * s1
+                xs = (
+                    cx - hw * ux - hh * vx,
+                    cx + hw * ux - hh * vx,
+                    cx + hw * ux + hh * vx,
+                    cx - hw * ux + hh * vx,
+                )
+                ys = (
+                    cy - hw * uy - hh * vy,
+                    cy + hw * uy - hh * vy,
+                    cy + hw * uy + hh * vy,
+                    cy - hw * uy + hh * vy,
+                )
+                for j in range(4):
+                    jn = (j + 1) % 4
+                    _edge_row_into(edges, e + j, xs[j], ys[j], xs[jn], ys[jn], 0.0, i)
+                e += 4
+                bound[i] = 0.5 * py_hypot(s0, s1)
+                o[3], o[4], o[5], o[6], o[7], o[8], o[9] = 0.0, cx, cy, ux, uy, hw, hh
+        o[0], o[1], o[2] = cx, cy, bound[i] + pad
+        o[10], o[11] = float(e0), float(e)
+    return obs, edges, discs, bound

@@ -128,61 +128,24 @@ def generate_layout(config: WorldConfig, rng: np.random.Generator) -> list[Obsta
     wanted = config.obstacles_wanted
     if wanted == 0:
         return []
-    n = config.placement_attempts * wanted
-    u = rng.random((n, 6))
-    kind = np.minimum(
-        np.searchsorted(np.cumsum(config.obstacle_kind_probs), u[:, 0], side="right"), 2
+    u = rng.random((config.placement_attempts * wanted, 6))
+    out = np.empty((wanted, 6))
+    k = _kernels.layout_rows(
+        u,
+        np.cumsum(config.obstacle_kind_probs),
+        *config.box_size,
+        *config.wall_length,
+        *config.wall_width,
+        *config.circle_radius,
+        config.gap,
+        config.arena_width,
+        config.arena_height,
+        out,
     )
-
-    def lerp(bounds: tuple[float, float], x: FloatArray) -> FloatArray:
-        return bounds[0] + (bounds[1] - bounds[0]) * x
-
-    is_box, is_wall = kind == 0, kind == 1
-    size_a = np.where(
-        is_box,
-        lerp(config.box_size, u[:, 1]),
-        np.where(
-            is_wall, lerp(config.wall_length, u[:, 1]), 2.0 * lerp(config.circle_radius, u[:, 1])
-        ),
-    )
-    size_b = np.where(
-        is_box,
-        lerp(config.box_size, u[:, 2]),
-        np.where(is_wall, lerp(config.wall_width, u[:, 2]), size_a),
-    )
-    angle = np.where(kind == 2, 0.0, math.pi * u[:, 3])
-    rb = np.where(
-        is_box,
-        0.5 * np.hypot(size_a, size_b),
-        np.where(is_wall, 0.5 * (size_a + size_b), 0.5 * size_a),
-    )
-    gap = config.gap
-    lo = rb + gap
-    xs = lo + (config.arena_width - 2.0 * lo) * u[:, 4]
-    ys = lo + (config.arena_height - 2.0 * lo) * u[:, 5]
-    fits = (config.arena_width - lo >= lo) & (config.arena_height - lo >= lo)
-    accepted = _accept_greedy(xs, ys, rb, fits, gap, wanted)
     return [
-        Obstacle(
-            OBSTACLE_KINDS[int(kind[j])],
-            (float(xs[j]), float(ys[j])),
-            float(angle[j]),
-            (float(size_a[j]), float(size_b[j])),
-        )
-        for j in accepted
+        Obstacle(OBSTACLE_KINDS[int(kind)], (x, y), angle, (a, b))
+        for kind, x, y, angle, a, b in out[:k].tolist()
     ]
-
-
-def _accept_greedy(
-    xs: FloatArray, ys: FloatArray, rb: FloatArray, fits: NDArray[np.bool_], gap: float, wanted: int
-) -> list[int]:
-    """Indices accepted by the greedy scan of :func:`generate_layout`, in order: candidate j
-    (if it ``fits``) is accepted when ``math.hypot(x_j - x_i, y_j - y_i) >= (rb_j + gap) + rb_i``
-    for every accepted i, until ``wanted`` are accepted (one compiled call,
-    :func:`~trajext_gym.world._kernels.accept_greedy`, whose distance is ``math.hypot``'s float)."""
-    accepted = np.empty(wanted, dtype=np.int64)
-    k = _kernels.accept_greedy(xs, ys, rb, fits, gap, accepted)
-    return accepted[:k].tolist()
 
 
 def add_to_space(
@@ -284,6 +247,7 @@ def thick_segment_query(
 # --------------------------------------------------------------------------------------------
 #: padding [m] of the bounding circles used for culling (against rounding at exact tangency)
 _BOUND_PAD = 1e-9
+_KIND_CODE = {kind: float(i) for i, kind in enumerate(OBSTACLE_KINDS)}
 
 
 class Geometry:
@@ -304,61 +268,17 @@ class Geometry:
         self.width = float(width)
         self.height = float(height)
         self.kinds: tuple[str, ...] = tuple(ob.kind for ob in obstacles)
-        obs: list[list[float]] = []
-        edges: list[list[float]] = []
-        discs: list[list[float]] = []
-        for i, ob in enumerate(obstacles):
-            cx, cy = float(ob.center[0]), float(ob.center[1])
-            e0 = len(edges)
-            if ob.kind == "box":
-                vs = ob.vertices
-                for j in range(4):
-                    edges.append(self._edge_row(vs[j], vs[(j + 1) % 4], 0.0, i))
-                ca, sa = math.cos(ob.angle), math.sin(ob.angle)
-                shape = [0.0, cx, cy, ca, sa, 0.5 * ob.size[0], 0.5 * ob.size[1]]
-                disc = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-            elif ob.kind == "wall":
-                a, b = ob.vertices
-                r = ob.radius
-                edges.append(self._edge_row(a, b, r, i))
-                edges.append(self._edge_row(b, a, r, i))
-                d = b - a
-                ax, ay, dx, dy = float(a[0]), float(a[1]), float(d[0]), float(d[1])
-                shape = [1.0, ax, ay, dx, dy, r, 1.0 / (dx * dx + dy * dy)]
-                disc = [ax, ay, float(b[0]), float(b[1]), r, 2.0]
-            else:
-                shape = [2.0, cx, cy, ob.radius, 0.0, 0.0, 0.0]
-                disc = [cx, cy, 0.0, 0.0, ob.radius, 1.0]
-            obs.append([cx, cy, ob.bounding_radius + _BOUND_PAD, *shape, e0, len(edges)])
-            discs.append(disc)
-        self._obs = np.ascontiguousarray(np.asarray(obs, dtype=np.float64).reshape(-1, 12))
-        self._edges = np.ascontiguousarray(np.asarray(edges, dtype=np.float64).reshape(-1, 12))
-        self._discs = np.ascontiguousarray(np.asarray(discs, dtype=np.float64).reshape(-1, 6))
-        self.bound_c = np.asarray([ob.center for ob in obstacles], dtype=np.float64).reshape(-1, 2)
-        self.bound_r = np.asarray([ob.bounding_radius for ob in obstacles], dtype=np.float64)
-
-    @staticmethod
-    def _edge_row(a: FloatArray, b: FloatArray, r: float, idx: int) -> list[float]:
-        """``[v0x, v0y, Ax, Ay, C, R0x, R0y, ux, uy, L, r, owner]`` of the edge ``a -> b``."""
-        a0, a1 = float(a[0]), float(a[1])
-        b0, b1 = float(b[0]), float(b[1])
-        e0, e1 = b0 - a0, b1 - a1
-        length = math.hypot(e0, e1)
-        ax, ay = e1, -e0
-        return [
-            a0,
-            a1,
-            ax,
-            ay,
-            a0 * ax + a1 * ay,
-            -a1,
-            a0,
-            e0 / length,
-            e1 / length,
-            length,
-            r,
-            float(idx),
-        ]
+        rows = np.array(
+            [
+                (_KIND_CODE[ob.kind], ob.center[0], ob.center[1], ob.angle, ob.size[0], ob.size[1])
+                for ob in obstacles
+            ],
+            dtype=np.float64,
+        ).reshape(-1, 6)
+        self._obs, self._edges, self._discs, self.bound_r = _kernels.geometry_tables(
+            rows, _BOUND_PAD
+        )
+        self.bound_c = np.ascontiguousarray(rows[:, 1:3])
 
     @property
     def n_obstacles(self) -> int:
@@ -390,7 +310,8 @@ class Geometry:
         of cosine ``c`` and sine ``s``, to the arena's inner faces and the obstacles, clipped to
         ``length`` [m]. The origin must lie inside the arena and outside every obstacle
         (elsewhere the ranges are unspecified)."""
-        out: FloatArray = _kernels.lidar(
+        out = np.empty(units.shape[0])
+        _kernels.lidar(
             self._obs,
             self._edges,
             self._discs,
@@ -402,6 +323,7 @@ class Geometry:
             length,
             self.width,
             self.height,
+            out,
         )
         return out
 
