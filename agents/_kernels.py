@@ -29,7 +29,15 @@ from numpy.typing import NDArray
 
 from trajext_gym._jit import njit
 
-__all__ = ["avoid", "avoid_scan", "pursuit_actions", "pursuit_rows", "pursuit_target", "shape_step"]
+__all__ = [
+    "avoid",
+    "avoid_scan",
+    "pursuit_actions",
+    "pursuit_rows",
+    "pursuit_target",
+    "residual_clip",
+    "shape_step",
+]
 
 _SCALES = (1.0, 0.6, 0.3)
 
@@ -434,3 +442,28 @@ def _unit_clip(v: float) -> float:
     if v > 1.0:
         return 1.0
     return v
+
+
+@njit
+def residual_clip(
+    base: NDArray[np.floating],
+    correction: NDArray[np.floating],
+    scale: float,
+    low: NDArray[np.floating],
+    high: NDArray[np.floating],
+    out: NDArray[np.float32],
+) -> None:
+    """``out = float32(clip(base + scale · correction, low, high))`` for rows ``(N, d)``, bounds
+    ``(d,)``: the sum in float64, clipped as ``np.clip`` clips by bound arrays (a value not above
+    ``low`` becomes ``low``, then one not below ``high`` becomes ``high``, so a tie gives the
+    bound and its sign of zero; NaN stays NaN), then rounded to float32."""
+    for i in range(base.shape[0]):
+        for j in range(base.shape[1]):
+            a = np.float64(base[i, j]) + scale * np.float64(correction[i, j])
+            if a == a:  # (not NaN)
+                lo, hi = np.float64(low[j]), np.float64(high[j])
+                if not a > lo:
+                    a = lo
+                if not a < hi:
+                    a = hi
+            out[i, j] = np.float32(a)

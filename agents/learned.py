@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
+from agents._kernels import residual_clip
 from agents.base import BaseDesignator
 from trajext_gym.envs.wrappers import DiscreteWaypoints
 
@@ -255,9 +256,22 @@ def combine_residual(
     scale: float,
     space: gym.spaces.Box,
 ) -> NDArray[np.float32]:
-    """``clip(base + scale · correction)`` into ``space`` (float32)."""
-    a = np.asarray(base_action, dtype=np.float64) + scale * np.asarray(correction, dtype=np.float64)
-    return np.clip(a, space.low, space.high).astype(np.float32)
+    """``clip(base + scale · correction)`` into ``space`` (float32): the sum in float64, for
+    one action ``(d,)`` or rows ``(N, d)`` (shapes broadcast), in one compiled call
+    (:func:`agents._kernels.residual_clip`)."""
+    b, c = np.asarray(base_action), np.asarray(correction)
+    if b.shape != c.shape:
+        b, c = (np.array(x) for x in np.broadcast_arrays(b, c))
+    d = space.shape[0]
+    out = np.empty(b.shape, dtype=np.float32)
+    if b.ndim == 2:
+        residual_clip(b, c, float(scale), space.low, space.high, out)
+    else:
+        rows = (-1, d)
+        residual_clip(
+            b.reshape(rows), c.reshape(rows), float(scale), space.low, space.high, out.reshape(rows)
+        )
+    return out
 
 
 class SB3Designator(BaseDesignator):

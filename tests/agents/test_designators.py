@@ -351,6 +351,46 @@ def test_residual_wrapper_with_zero_correction_is_pursuit() -> None:
             break
 
 
+def test_combine_residual_is_the_numpy_clip_of_the_float64_sum() -> None:
+    """The compiled combination gives ``np.clip(base + scale · a, low, high).astype(float32)``
+    bit for bit: random rows, single actions, a broadcast correction, and the special values
+    (signed zeros at a bound, NaN, infinities, overflow to float32)."""
+    from agents.learned import combine_residual
+
+    def numpy_form(b: Any, c: Any, scale: float, box: gym.spaces.Box) -> np.ndarray:
+        s = np.asarray(b, dtype=np.float64) + scale * np.asarray(c, dtype=np.float64)
+        return np.clip(s, box.low, box.high).astype(np.float32)
+
+    f32 = np.float32
+    boxes = [
+        gym.spaces.Box(-1.0, 1.0, (2,), f32),
+        gym.spaces.Box(np.array([0.0, -0.0, -2.0], f32), np.array([0.0, 3.0, 1e-3], f32)),
+        gym.spaces.Box(np.array([-1.0, -0.0], f32), np.array([-0.0, 0.0], f32)),
+    ]
+    special = np.array([0.0, -0.0, np.nan, np.inf, -np.inf, 1.0, -1.0, 5e-324, 1e-3, 3.4e38, 1e39])
+    rng = np.random.default_rng(0)
+    checked = 0
+    for box in boxes:
+        d = box.shape[0]
+        cases = [(np.zeros((3, d), f32), 0.5)]
+        for _ in range(300):
+            n = int(rng.integers(1, 9))
+            cases.append(
+                (rng.normal(0, 1, (n, d)).astype(f32), rng.normal(0, 2, (n, d)).astype(f32))
+            )
+            with np.errstate(over="ignore"):  # (1e39 is inf in float32)
+                cases.append((rng.choice(special, (n, d)), rng.choice(special, (n, d)).astype(f32)))
+            cases.append((rng.normal(0, 1, d).astype(f32), rng.normal(0, 1, d)))
+        for b, c in cases:
+            for scale in (0.5, 0.3):
+                with np.errstate(all="ignore"):
+                    got, want = combine_residual(b, c, scale, box), numpy_form(b, c, scale, box)
+                assert got.dtype == want.dtype and got.shape == want.shape
+                assert got.tobytes() == want.tobytes(), (b, c, scale, box)
+                checked += 1
+    assert checked == 3 * 2 * 901
+
+
 def test_residual_wrapper_rejects_search_base_and_bad_scale() -> None:
     from agents.learned import ResidualActionWrapper
 
