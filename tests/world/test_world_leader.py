@@ -395,10 +395,29 @@ def test_a_deep_copy_walks_on_exactly_and_shares_nothing_mutable() -> None:
         assert world.leader.waited == twin.leader.waited
     other = copy.deepcopy(world)
     before = [(a, b, p.tolist(), v.tolist(), k) for a, b, p, v, k in world.leader.legs]
+    state = world.leader._rng.bit_generator.state
     for _ in range(10):
         other.step_leader(2.0)
     after = [(a, b, p.tolist(), v.tolist(), k) for a, b, p, v, k in world.leader.legs]
     assert before == after and before != legs
+    # the copy's compiled planner drew from the copy's generator, not from this one's
+    assert world.leader._rng.bit_generator.state == state
+
+
+def test_a_pickled_leader_plans_from_its_own_generator() -> None:
+    """The compiled planner's draw source (addresses of the generator in this process) is not
+    pickled: an unpickled world plans with its own generator, exactly as the original does."""
+    import pickle
+
+    world = World(level=2)
+    world.reset(np.random.default_rng(9))
+    for _ in range(5):
+        world.step_leader(2.0)
+    assert world.leader._draw_source is not None  # (it has planned with the compiled pass)
+    twin = pickle.loads(pickle.dumps(world))
+    for _ in range(40):
+        np.testing.assert_array_equal(world.step_leader(2.0)[1], twin.step_leader(2.0)[1])
+    assert twin.leader._rng.bit_generator.state == world.leader._rng.bit_generator.state
 
 
 def _resampled(seed: int, position: np.ndarray, velocity: np.ndarray, **kw: float) -> World:
@@ -593,15 +612,18 @@ def test_every_leg_check_of_an_episode_is_pymunks_verdict(
 
 
 def _leader_record(leader: Leader) -> tuple[object, ...]:
-    """Everything a plan consists of, and the generator's state."""
+    """Everything a plan consists of, and the generator's state (an MT19937's key array as
+    its bytes)."""
     assert leader._rng is not None
+    state = leader._rng.bit_generator.state
+    inner = {k: v.tobytes() if isinstance(v, np.ndarray) else v for k, v in state["state"].items()}
     return (
         leader._legs_rows().tobytes(),
         leader._end_pos,
         leader._end_t,
         leader._heading,
         leader._last_move,
-        leader._rng.bit_generator.state,
+        {**state, "state": inner},
         leader.position.tobytes(),
         leader.time,
     )
@@ -656,15 +678,21 @@ def test_the_compiled_planner_plans_the_python_planners_legs(
     assert counts["compiled"] > 50, counts
 
 
+@pytest.mark.parametrize("bits", ["PCG64", "PCG64 with a buffered half-draw", "MT19937"])
 @pytest.mark.parametrize("why", ["unsure", "full"])
 def test_a_compiled_pass_that_needs_python_changes_nothing_before_python_plans_it(
-    why: str, monkeypatch: pytest.MonkeyPatch
+    why: str, bits: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Where a leg check is UNSURE (pymunk must answer) or the output rows run out, the
-    compiled pass gives up: the generator's state is restored and the Python planner plans
-    the very legs it would have planned alone."""
+    compiled pass gives up: its draws are taken back (a PCG64 rewinds by ``advance`` and keeps
+    its buffered 32-bit half-draw; another bit generator gets its saved state back) and the
+    Python planner plans the very legs it would have planned alone."""
     if why == "full":
         monkeypatch.setattr("trajext_gym.world.leader._PLAN_ROWS", 2)
+    rng = np.random.Generator(np.random.MT19937(3) if bits == "MT19937" else np.random.PCG64(3))
+    if bits.endswith("half-draw"):
+        rng.random(dtype=np.float32)  # (a float32 draw leaves half of a 64-bit output buffered)
+        assert rng.bit_generator.state["has_uint32"] == 1
     gave_up = [0]
     compiled = Leader._plan_compiled
 
@@ -675,7 +703,7 @@ def test_a_compiled_pass_that_needs_python_changes_nothing_before_python_plans_i
 
     monkeypatch.setattr(Leader, "_plan_compiled", counting)
     world = World(level=2)
-    world.reset(np.random.default_rng(3))
+    world.reset(rng)
     fast = world.leader
     if why == "unsure":  # every leg within 100 m of a shape is UNSURE
         obs, edges, discs, segments, _ = fast._leg_check

@@ -2,16 +2,15 @@
 
 :func:`plan_legs` plans the leader's next legs with the float operations of the Python planner
 in ``leader.py``, in its order: the pattern's motion model, the walking leg's tries, the
-fallback, the pause or the leg walked back. Its uniform draws are read in order from a block
-the leader drew from its generator beforehand and then rewound (every draw of the planner is a
-float64 ``random()``); the kernel reports how many it used, and the leader draws exactly that
-many, so the generator ends where the Python planner leaves it. (Passing the ``Generator``
-itself to numba, which can draw from it, costs ~15 us a call to box; the block, its rewind and
-its redraw cost ~7.) Each try's leg is checked by
+fallback, the pause or the leg walked back. Its uniform draws come from the leader's
+generator itself, in the planner's order (every draw of the planner is a float64 ``random()``;
+:func:`~trajext_gym._bitgen.next_double` draws them from the bit generator's state), so the
+generator ends where the Python planner leaves it. Each try's leg is checked by
 :func:`~trajext_gym.world._kernels.thick_segment_verdict` on the scene's tables, the compiled
 verdict of the world's clear-path query; a leg within its margin of a contact (UNSURE) needs
 pymunk, which a kernel cannot call: the kernel then stops and returns :data:`NEED_PYTHON`, and
-the leader plans that pass in Python from the unchanged state. Distances are ``math.hypot``'s
+the leader takes the pass's draws back (:func:`~trajext_gym._bitgen.rewind`) and plans it in
+Python from the unchanged state. Distances are ``math.hypot``'s
 floats (:func:`~trajext_gym._pymath.py_hypot`).
 
 The new legs are written as rows of the leader's own leg table (columns
@@ -27,6 +26,7 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import NDArray
 
+from trajext_gym._bitgen import next_double
 from trajext_gym._jit import njit
 from trajext_gym._pymath import py_hypot
 from trajext_gym.world._kernels import CLEAR, UNSURE, thick_segment_verdict
@@ -45,11 +45,11 @@ NEED_PYTHON = -1
 
 
 @njit
-def _draw(u: FloatArray, state: FloatArray) -> float:
-    """The next uniform draw of the block ``u`` (the caller checked there is one)."""
-    i = int(state[S.DRAWN])
-    state[S.DRAWN] = i + 1
-    return u[i]
+def _draw(u: tuple[int, int], state: FloatArray) -> float:
+    """The generator's next uniform draw (``u``: its :func:`~trajext_gym._bitgen.draw_source`),
+    counted in ``state[S.DRAWN]``."""
+    state[S.DRAWN] += 1.0
+    return next_double(u[0], u[1])
 
 
 class S(IntEnum):
@@ -94,7 +94,7 @@ def _add_leg(
 
 @njit
 def _fallback(
-    u: FloatArray, state: FloatArray, p: FloatArray, model: int, out: FloatArray, k: int
+    u: tuple[int, int], state: FloatArray, p: FloatArray, model: int, out: FloatArray, k: int
 ) -> int:
     """``Leader._fallback``: walk back along the previous moving leg, else pause 1 s."""
     speed = p[P.SPEED_MIN] + (p[P.SPEED_MAX] - p[P.SPEED_MIN]) * _draw(u, state)
@@ -115,7 +115,7 @@ def _fallback(
 
 @njit
 def _leg(
-    u: FloatArray,
+    u: tuple[int, int],
     state: FloatArray,
     p: FloatArray,
     turn: float,
@@ -157,7 +157,7 @@ def _leg(
 
 @njit
 def plan_legs(
-    u: FloatArray,
+    u: tuple[int, int],
     t: float,
     state: FloatArray,
     p: FloatArray,
@@ -174,24 +174,22 @@ def plan_legs(
 ) -> int:
     """``Leader._ensure_planned(t)``: plan patterns of legs until the plan's end reaches ``t``.
 
-    ``u`` is the block of uniform draws; ``state`` (:class:`S`) the plan's end, heading and
-    last moving leg, updated in place (``DRAWN``: the draws used, 0 at the start);
+    ``u`` is the generator's :func:`~trajext_gym._bitgen.draw_source`; ``state`` (:class:`S`)
+    the plan's end, heading and last moving leg, updated in place (``DRAWN``: the draws made,
+    0 at the start);
     ``p`` (:class:`P`) the constants; ``fixed_model`` the episode's model code with the
     per-episode mix, else -1: each pattern draws its model from ``cum_models``, the cumulative
     model probabilities; ``walk_tries``/``reverse_tries`` the ``(spread, length scale)`` of
     each try; the obstacle tables and the scene's segments those of the clear-path query. The
     new legs go into the rows ``k, k + 1, ...`` of the leg table ``out (cap, L.SIZE)``; returns
     the rows then in use, or :data:`NEED_PYTHON` (a leg check needed pymunk, or ``out`` is
-    full), after which ``state``, the rows from ``k`` on and the draws are to be discarded
-    (the leader plans that pass in Python).
+    full), after which ``state`` and the rows from ``k`` on are to be discarded and the draws
+    taken back (the leader plans that pass in Python).
     """
     cap = out.shape[0]
-    # the most a pattern draws: the model, the walking tries, a fallback, a pause or the
-    # tries walking back and their fallback
-    most = 1 + 3 * walk_tries.shape[0] + 1 + max(1, 3 * reverse_tries.shape[0] + 1)
     scene = (obs, edges, discs, segments)
     while state[S.END_T] < t:
-        if k + 3 > cap or int(state[S.DRAWN]) + most > u.shape[0]:  # (a pattern adds <= 2 legs)
+        if k + 3 > cap:  # (a pattern adds <= 2 legs)
             return NEED_PYTHON
         model = fixed_model
         if model < 0:

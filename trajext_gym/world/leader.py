@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajext_gym._bitgen import draw_source, rewind, saved_state
 from trajext_gym.world._leader_kernels import (
     L,
     all_finite,
@@ -86,7 +87,6 @@ _STANDING_CODES = (_KIND_CODES[PAUSE], _KIND_CODES[YIELD])
 _PLAN_CONSTS: dict[tuple[WorldConfig, float], tuple[FloatArray, ...]] = {}
 _PLAN_ROWS = 64  # legs one compiled planning pass may add (more: it plans in Python)
 _TABLE_ROWS = 2 * _PLAN_ROWS  # the leg table's first capacity (doubled when needed)
-_PLAN_DRAWS = 192  # uniform draws one compiled planning pass may use (more: in Python)
 # Leader attributes set once in __init__ from the config and never changed: shared by copies
 _CONSTANT_ATTRS = frozenset(
     {
@@ -143,6 +143,9 @@ class Leader:
         # cumulative model probabilities as floats: bisect_right == searchsorted(side="right")
         self._cum_models: list[float] = np.cumsum(config.leader_model_probs).tolist()
         self._rng: np.random.Generator | None = None
+        # the compiled planner's draw source for self._rng's bit generator (addresses valid
+        # in this process only: a copy or a pickle drops it)
+        self._draw_source: tuple[np.random.BitGenerator, tuple[int, int]] | None = None
         self._grid_cache: dict[int, FloatArray] = {}
         self.time = 0.0
         self._window_start = 0.0
@@ -248,9 +251,17 @@ class Leader:
                 nv[k] = deque([a.copy() for a in v], maxlen=v.maxlen)
             elif k == "_grid_cache":
                 nv[k] = dict(v)
+            elif k == "_draw_source":
+                nv[k] = None
             else:
                 nv[k] = copy.deepcopy(v, memo)
         return new
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The pickled state: everything but the draw source (addresses of this process)."""
+        state = dict(vars(self))
+        state["_draw_source"] = None
+        return state
 
     def resample(
         self,
@@ -704,15 +715,16 @@ class Leader:
                 self._reverse_leg(rng, model)
 
     def _plan_compiled(self, t: float) -> bool:
-        """:meth:`_ensure_planned` by :func:`~trajext_gym.world._planner_kernel.plan_legs`
-        on a block of draws (the generator rewound, then advanced by the draws used); False,
-        nothing changed, where a leg check is UNSURE or the rows or draws run out."""
+        """:meth:`_ensure_planned` by :func:`~trajext_gym.world._planner_kernel.plan_legs`,
+        drawing from the generator; False, nothing changed (the draws taken back), where a leg
+        check is UNSURE or the rows run out."""
         rng = self._rng
         assert rng is not None and self._leg_check is not None
         bits = rng.bit_generator
-        saved = bits.state
-        block = rng.random(_PLAN_DRAWS)
-        bits.state = saved
+        source = self._draw_source
+        if source is None or source[0] is not bits:
+            source = self._draw_source = (bits, draw_source(bits))
+        saved = saved_state(bits)
         state = np.empty(S.SIZE)
         state[S.DRAWN] = 0.0
         state[S.END_X], state[S.END_Y] = self._end_pos
@@ -730,7 +742,7 @@ class Leader:
         consts, cum, walk_tries, reverse_tries = self._plan_consts
         obs, edges, discs, segments, _ = self._leg_check
         m = plan_legs(
-            block,
+            source[1],
             t,
             state,
             consts,
@@ -746,8 +758,8 @@ class Leader:
             self._m,
         )
         if m == NEED_PYTHON:  # (the rows it wrote after the plan are free rows again)
+            rewind(bits, int(state[S.DRAWN]), saved)
             return False
-        rng.random(int(state[S.DRAWN]))  # the draws the pass used, from the same generator
         self._m = m
         sv = state.tolist()
         self._end_pos = (sv[S.END_X], sv[S.END_Y])
