@@ -261,6 +261,27 @@ def test_residual_with_normalisation_and_evaluations_trains_on_every_vec_env(
     assert (out / "best" / "manifest.json").is_file()
 
 
+def test_ab_benchmark_times_a_revision_against_the_tree_and_checks_its_input() -> None:
+    """``bench_ab.py --base HEAD``: the exported revision and this tree step the same episodes
+    (checked bit for bit by the script after every round) and the figure is printed."""
+    proc = run(
+        "benchmarks/bench_ab.py", "--base", "HEAD", "--stack", "vector", "--num-envs", "2",
+        "--rounds", "4", "--block", "3",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    line = proc.stdout.strip().splitlines()[-1]
+    assert "vector stack, N = 2, 4 rounds x 3 vector steps (the same episodes)" in line
+    assert float(line.split("this tree / base ")[1].split(" ")[0]) > 0
+    for args, message in (
+        (["--base", "no-such-revision"], "is not a commit of this repository"),
+        (["--base", "HEAD", "--rounds", "3"], "--rounds must be >= 4"),
+        (["--base", "HEAD", "--env", "CartPole-v1"], "--env must be one of"),
+    ):
+        proc = run("benchmarks/bench_ab.py", *args)
+        assert proc.returncode == 2 and message in proc.stderr, proc.stderr[-500:]
+        assert "Traceback" not in proc.stderr
+
+
 def test_training_step_benchmark_prints_its_figure_and_checks_its_input() -> None:
     proc = run(
         "benchmarks/bench_training_step.py", "--num-envs", "2", "--steps", "3", "--repeats", "2"
