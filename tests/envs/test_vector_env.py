@@ -24,10 +24,13 @@ BUSY: dict[str, Any] = {"collision_check": False, "lost_time": 6.0, "max_episode
 
 
 def _actions(steps: int, n: int, dim: int, seed: int) -> np.ndarray:
-    """Pre-sampled actions: small (mostly feasible) rows mixed with full-range ones."""
+    """Pre-sampled actions: small (mostly feasible) rows mixed with full-range ones and with
+    rows beyond [-1, 1] (the envs clip them)."""
     rng = np.random.default_rng(seed)
     a = rng.uniform(-1.0, 1.0, size=(steps, n, dim)).astype(np.float32)
-    a[rng.random((steps, n)) < 0.6] *= 0.35
+    u = rng.random((steps, n))
+    a[u < 0.6] *= 0.35
+    a[u > 0.9] *= 1.8
     return a
 
 

@@ -26,6 +26,7 @@ lidar (:func:`~trajext_gym.world._kernels.lidar`) and the encoding
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,7 +41,14 @@ from trajext_gym.envs.observation import _encode_kernel
 from trajext_gym.world._kernels import lidar, segment_clear, sweep
 from trajext_gym.world._leader_kernels import _fill_times, min_dist2_at_most, walk_ahead
 
-__all__ = ["COLLISION", "OVERFLOW", "drive_and_walk", "evaluate_candidate", "sense_and_encode"]
+__all__ = [
+    "COLLISION",
+    "OVERFLOW",
+    "clip_rows",
+    "drive_and_walk",
+    "evaluate_candidate",
+    "sense_and_encode",
+]
 
 #: verdict bit of a candidate that meets the limits but whose sweep meets an obstacle or a wall
 COLLISION = 1 << len(LIMIT_NAMES)
@@ -287,3 +295,16 @@ def sense_and_encode(
         waypoints,
     )
     return distance, visible
+
+
+@njit
+def clip_rows(actions: NDArray[Any], out: FloatArray) -> int:
+    """``out = clip(float64(actions), -1, 1)`` for rows ``(N, d)`` of any real dtype; returns
+    the first row holding a non-finite entry (``out`` then incomplete), -1 if none."""
+    for i in range(actions.shape[0]):
+        for j in range(actions.shape[1]):
+            v = np.float64(actions[i, j])
+            if not math.isfinite(v):
+                return i
+            out[i, j] = min(max(v, -1.0), 1.0)
+    return -1

@@ -33,6 +33,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from trajext_gym.envs._kernels import clip_rows
 from trajext_gym.envs.config import LeaderFollowConfig
 from trajext_gym.envs.leader_follow import LeaderFollowEnv, WaypointBatchCheck
 
@@ -199,19 +200,17 @@ class LeaderFollowVectorEnv(VectorEnv):
         The actions are validated as a whole first; the envs move as the iterator is consumed
         (consume it entirely: a partly consumed step leaves the later envs unstepped)."""
         self._require_reset()
-        acts = self._check_actions(actions)
+        rows = self._check_actions(actions)
         if self.autoreset_mode is AutoresetMode.DISABLED and any(self._autoreset):
             ended = [i for i, e in enumerate(self._autoreset) if e][:10]
             raise ValueError(
                 f"envs {ended} ended; with autoreset_mode DISABLED reset them first "
                 "(reset(options={'reset_mask': mask}))"
             )
-        return self._transitions(acts)
+        return self._transitions(rows)
 
-    def _transitions(self, acts: NDArray[Any]) -> Iterator[Transition]:
+    def _transitions(self, rows: list[list[float]]) -> Iterator[Transition]:
         mode, limit = self.autoreset_mode, self.max_episode_steps
-        # checked as a whole; clipped as the single env clips (exact either way)
-        rows: list[list[float]] = np.clip(acts.astype(np.float64), -1.0, 1.0).tolist()
         for i, env in enumerate(self.envs):
             if mode is AutoresetMode.NEXT_STEP and self._autoreset[i]:
                 o, info = self._reset_env(i, None)
@@ -410,12 +409,15 @@ class LeaderFollowVectorEnv(VectorEnv):
             raise ValueError(f"{name} must be a real-valued numeric array, got {what}")
         return arr
 
-    def _check_actions(self, actions: Any) -> NDArray[Any]:
+    def _check_actions(self, actions: Any) -> list[list[float]]:
+        """The actions checked as a whole (shape, finite) and clipped to [-1, 1] as the single
+        env clips them, as rows of Python floats (one compiled pass, ``clip_rows``)."""
         a = self._as_numeric(actions, "actions")
         if a.shape != self._action_shape:
             raise ValueError(f"actions must have shape {self._action_shape}, got {a.shape}")
-        finite = np.isfinite(a).all(axis=1)
-        if not finite.all():
-            bad = np.flatnonzero(~finite)[:10].tolist()
+        out = np.empty(a.shape)
+        if clip_rows(a, out) >= 0:
+            bad = np.flatnonzero(~np.isfinite(a).all(axis=1))[:10].tolist()
             raise ValueError(f"actions must be finite; rows {bad} have NaN/inf")
-        return a
+        rows: list[list[float]] = out.tolist()
+        return rows
