@@ -1,12 +1,14 @@
 """A/B speed of this working tree against a git revision, in one process: the same VecEnv
 stepped by both codes in alternating blocks, so the machine's drift cancels out.
 
-    python benchmarks/bench_ab.py --base REV [--stack training|vector] [--env ID]
+    python benchmarks/bench_ab.py [--base HEAD] [--stack training|vector] [--env ID]
                                   [--num-envs 8] [--rounds 40] [--block 60]
                                   [--allow-different-episodes]
 
-``REV``'s ``trajext_gym`` and ``agents`` are exported (``git archive``) into a temporary folder
-and imported under other names (``trajext_gym_base``, ``agents_base``: their imports of each
+``--base`` (a git revision, by default ``HEAD``: the uncommitted change against the last
+commit)'s ``trajext_gym`` and ``agents`` are exported (``git archive``) into
+``.cache/bench_ab/<commit>`` (kept: their numba cache compiles once) and imported under other
+names (``trajext_gym_base``, ``agents_base``: their imports of each
 other renamed), beside this tree's. Both build the same VecEnv:
 
 - ``training`` (default): what SB3 PPO's default preset steps, as ``train.make_envs`` builds it
@@ -151,7 +153,7 @@ def actions_for(stack: str, env_id: str, n: int, count: int) -> np.ndarray:
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--base", required=True, help="git revision to compare against")
+    p.add_argument("--base", default="HEAD", help="git revision to compare against (HEAD)")
     p.add_argument("--stack", choices=("training", "vector"), default="training")
     p.add_argument("--env", default="TrajExt/LeaderFollow-v0")
     p.add_argument("--num-envs", type=int, default=8)

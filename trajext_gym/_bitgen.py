@@ -5,7 +5,7 @@ A kernel takes a generator as :func:`draw_source`'s pair of addresses (the bit g
 draws with :func:`next_double`: the float64 that ``Generator.random()`` would return next, from
 the same state, which the draw advances. So a kernel draws exactly what a Python loop of
 ``rng.random()`` would, and leaves the generator where that loop would. (Passing the
-``Generator`` itself to numba costs ~15 µs a call to box; the pair of ints costs nothing.)
+``Generator`` itself to numba costs ~15 µs a call to box; two int arguments cost ~0.1 µs.)
 
 :func:`rewind` takes back ``k`` such draws: :meth:`PCG64.advance` by ``-k`` (exact: the state
 is a 128-bit LCG) with the buffered 32-bit half-draw, which ``advance`` clears, put back; any

@@ -47,8 +47,6 @@ __all__ = [
 _INF = math.inf
 
 FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
-IntArray = NDArray[np.int64]
 
 
 @njit
