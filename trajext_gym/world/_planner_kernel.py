@@ -40,7 +40,7 @@ FloatArray = NDArray[np.float64]
 KINDS: tuple[str, ...] = ("walk", "pause", "reverse", "yield")
 _WALK, _PAUSE, _REVERSE = 0, 1, 2
 _STOP_AND_GO, _REVERSAL = 1, 2  # model codes (LEADER_MODELS' order)
-#: :func:`plan_legs`' answer when a leg check needs pymunk, or the output or the draws run out
+#: :func:`plan_legs`' answer when a leg check needs pymunk or the output rows run out
 NEED_PYTHON = -1
 
 
