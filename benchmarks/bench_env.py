@@ -19,7 +19,9 @@ ratios to one single env measured in the same run. ``--ppo`` measures SB3 PPO tr
 with the default preset (agents/hyperparams/ppo.yml: its hyperparameters, wrappers and
 VecNormalize) on the native VecEnv (train.py's default) and on DummyVecEnv, and on CartPole-v1
 with the same hyperparameters (``torch.set_num_threads(1)``, no evaluation callbacks; fps per
-second of the process's CPU time, the configs interleaved over ``--repeats`` rounds).
+second of the process's CPU time, the configs interleaved over ``--repeats`` rounds); its last
+row is the ceiling: PPO on the native VecEnv's recorded transitions replayed at next to no cost
+(the fps no speed-up of the env can pass).
 """
 
 from __future__ import annotations
@@ -396,10 +398,62 @@ def vector(
             envs.close()
 
 
+def _replay_vec_env(venv: Any, steps: int, seed: int) -> Any:
+    """A VecEnv that replays ``steps`` vector steps recorded from ``venv`` (under no
+    VecNormalize) and ignores its actions: the same spaces, observations, rewards, dones and
+    infos as the env gives PPO, at next to no cost. PPO trained on it does all of its own work
+    (rollout bookkeeping, VecNormalize, the updates), so its fps is the ceiling that no speed-up
+    of the env can pass."""
+    from stable_baselines3.common.vec_env import VecEnv
+
+    rng = np.random.default_rng(seed)
+    shape = (venv.num_envs, *venv.action_space.shape)
+    venv.reset()
+    record = [venv.step(rng.normal(0.0, 1.0, shape).astype(np.float32)) for _ in range(steps)]
+    first = venv.reset()
+    venv.close()
+
+    class ReplayVecEnv(VecEnv):
+        def __init__(self) -> None:
+            super().__init__(venv.num_envs, venv.observation_space, venv.action_space)
+            self._k = 0
+
+        def reset(self) -> Any:
+            return first.copy()
+
+        def step_async(self, actions: Any) -> None:
+            pass
+
+        def step_wait(self) -> Any:
+            obs, rewards, dones, infos = record[self._k % steps]
+            self._k += 1
+            # VecNormalize writes into the infos of ended envs: give it fresh dicts
+            infos = [dict(info) if done else info for info, done in zip(infos, dones, strict=True)]
+            return obs.copy(), rewards.copy(), dones.copy(), infos
+
+        def close(self) -> None:
+            pass
+
+        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+            return [None] * len(self._get_indices(indices))
+
+        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+            pass
+
+        def env_method(self, method_name: str, *args: Any, indices: Any = None, **kw: Any) -> Any:
+            return [None] * len(self._get_indices(indices))
+
+        def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> list[bool]:
+            return [False] * len(self._get_indices(indices))
+
+    return ReplayVecEnv()
+
+
 def ppo_fps(
     timesteps: int, repeats: int = 2, env_id: str = "TrajExt/LeaderFollow-v0", seed: int = 0
 ) -> None:
-    """SB3 PPO fps with the default preset: native VecEnv vs DummyVecEnv vs CartPole-v1."""
+    """SB3 PPO fps with the default preset: native VecEnv vs DummyVecEnv vs CartPole-v1, and
+    the ceiling: the native VecEnv's transitions replayed at next to no cost."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
@@ -418,15 +472,23 @@ def ppo_fps(
         vn = _vecnormalize_kwargs(hp)
         return VecNormalize(venv, **vn) if vn is not None else venv
 
+    def replay() -> Any:
+        native = make_envs(env_id, n, seed, hp, "native")
+        inner = native.venv if isinstance(native, VecNormalize) else native
+        venv = _replay_vec_env(inner, int(hp["n_steps"]) * 4, seed)
+        vn = _vecnormalize_kwargs(hp)
+        return VecNormalize(venv, **vn) if vn is not None else venv
+
     makers = {
         f"{env_id} native VecEnv": lambda: make_envs(env_id, n, seed, hp, "native"),
         f"{env_id} DummyVecEnv": lambda: make_envs(env_id, n, seed, hp, "dummy"),
         "CartPole-v1 DummyVecEnv": cartpole,
+        f"{env_id} replayed (env cost ~0)": replay,
     }
     fps: dict[str, list[float]] = {name: [] for name in makers}
     for _ in range(repeats):  # rounds interleave the configs (the load drifts)
         for name, make in makers.items():
-            venv = make()
+            venv = make()  # (the replay row records its transitions here, untimed)
             model = PPO(policy, venv, seed=seed, device="cpu", verbose=0, **kwargs)
             t = time.process_time()
             model.learn(total_timesteps=timesteps)

@@ -278,3 +278,51 @@ def test_render_rgb_array_gives_one_frame_per_env() -> None:
     assert isinstance(frames, tuple) and len(frames) == 2
     assert frames[0].ndim == 3 and frames[0].dtype == np.uint8
     envs.close()
+
+
+def test_call_get_attr_and_set_attr_are_sync_vector_env_s() -> None:
+    n = 3
+    native, sync = _pair("TrajExt/LeaderFollow-v0", n)
+    native.reset(seed=4)
+    sync.reset(seed=4)
+    a = _actions(3, n, 2, seed=4)
+    for row in a:
+        native.step(row)
+        sync.step(row)
+    for args in ([0.3, -0.2], [0.0, 0.0]):
+        got, ref = native.call("check_waypoint", args), sync.call("check_waypoint", args)
+        assert len(got) == n
+        for g, r in zip(got, ref, strict=True):
+            assert (g.ok, g.violations) == (r.ok, r.violations)
+            assert g.waypoint.tobytes() == r.waypoint.tobytes()
+        _same(native.call("action_to_waypoint", args), sync.call("action_to_waypoint", args), "")
+    assert native.get_attr("config") == sync.get_attr("config")
+    _same(native.get_attr("robot_position"), sync.get_attr("robot_position"), "attribute")
+    native.set_attr("render_mode", "rgb_array")
+    assert native.get_attr("render_mode") == ("rgb_array",) * n
+    native.set_attr("render_mode", [None, "rgb_array", None])
+    assert native.get_attr("render_mode") == (None, "rgb_array", None)
+    # the stepping after these queries is unchanged: the envs still match the sync ones
+    native.set_attr("render_mode", None)
+    for x, y in zip(native.step(a[0]), sync.step(a[0]), strict=True):
+        _same(x, y, "after call/get_attr/set_attr")
+
+
+def test_call_and_set_attr_refuse_bad_names_and_change_nothing() -> None:
+    native = LeaderFollowVectorEnv(num_envs=2, level=1)
+    native.reset(seed=0)
+    before = native.get_attr("render_mode")
+    with pytest.raises(AttributeError, match="no attribute 'not_there'"):
+        native.call("not_there")
+    with pytest.raises(AttributeError, match="no attribute 'typo_mode'"):
+        native.set_attr("typo_mode", 1)
+    assert not any(hasattr(env, "typo_mode") for env in native.envs)
+    with pytest.raises(ValueError, match="needs 2 values"):
+        native.set_attr("render_mode", ["rgb_array"])
+    assert native.get_attr("render_mode") == before
+    for name in ("step", "reset", "set_state", "close"):
+        with pytest.raises(ValueError, match=f"call\\('{name}'\\) would move") as exc:
+            native.call(name, np.zeros(2, np.float32))
+        assert "\n" not in str(exc.value)
+    with pytest.raises(ValueError, match="must be a str"):
+        native.get_attr(3)  # type: ignore[arg-type]

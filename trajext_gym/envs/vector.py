@@ -19,7 +19,8 @@ reset info, ignoring its action); ``SAME_STEP`` (``final_obs``/``final_info`` in
 ``DISABLED`` (reset with ``options={"reset_mask": mask}``) are available through
 ``autoreset_mode=``. ``info`` is the dict of arrays Gymnasium vector envs return: every key of
 the single env's info, an array over the envs, with its ``_key`` mask (nested dicts such as
-``rewards`` recursively; strings and tuples as object arrays).
+``rewards`` recursively; strings and tuples as object arrays). ``call``, ``get_attr`` and
+``set_attr`` are ``SyncVectorEnv``'s, on the cores.
 """
 
 from __future__ import annotations
@@ -47,6 +48,10 @@ ObsArray = NDArray[np.float32]
 Transition = tuple[
     ObsArray, float, bool, bool, dict[str, Any], tuple[ObsArray, dict[str, Any]] | None
 ]
+
+#: core methods :meth:`LeaderFollowVectorEnv.call` refuses: they would change an env's episode
+#: without the vector env's bookkeeping (elapsed steps, autoresets, last observations)
+_MOVING_METHODS = frozenset({"step", "reset", "set_state", "close"})
 
 _REFUSED_KINDS = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes"}
 
@@ -244,6 +249,47 @@ class LeaderFollowVectorEnv(VectorEnv):
             raise ValueError(f"actions must be finite; envs {bad[:10].tolist()} have NaN/inf")
         return [env.check_waypoints(a[i]) for i, env in enumerate(self.envs)]
 
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """``SyncVectorEnv.call``: each core's method ``name`` called with the arguments, or
+        its attribute's value when it is not callable, as a tuple over the envs.
+
+        ``name`` must be an attribute of the cores (``AttributeError`` otherwise), and not
+        one of :data:`_MOVING_METHODS` (``step``, ``reset``, ``set_state``, ``close``): those
+        would move an env behind this vector env's back (its time limit and autoreset
+        bookkeeping); use its own ``step``, ``reset`` and ``close``."""
+        self._require_attr(name)
+        if name in _MOVING_METHODS:
+            raise ValueError(
+                f"call({name!r}) would move the envs behind the vector env's back; "
+                "use the vector env's own step/reset/close"
+            )
+        results = []
+        for env in self.envs:
+            value = getattr(env, name)
+            results.append(value(*args, **kwargs) if callable(value) else value)
+        return tuple(results)
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """``SyncVectorEnv.get_attr``: :meth:`call` with no arguments (a method is called)."""
+        return self.call(name)
+
+    def set_attr(self, name: str, values: list[Any] | tuple[Any, ...] | Any) -> None:
+        """``SyncVectorEnv.set_attr``: set attribute ``name`` of every core, to ``values[i]``
+        for a list or tuple of ``num_envs`` values, else to ``values`` itself.
+
+        An attribute the cores do not have raises ``AttributeError`` (it would be a no-op for
+        the envs' dynamics) and a list of the wrong length ``ValueError``; nothing is set then.
+        """
+        self._require_attr(name)
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(
+                f"set_attr({name!r}) needs {self.num_envs} values (one per env), got {len(values)}"
+            )
+        for env, value in zip(self.envs, values, strict=True):
+            setattr(env, name, value)
+
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         """``rgb_array``: one frame per env; without a render mode a warning and None."""
         if self.render_mode is None:
@@ -346,6 +392,14 @@ class LeaderFollowVectorEnv(VectorEnv):
             out[key] = array
             out[f"_{key}"] = next(masks)
         return out
+
+    def _require_attr(self, name: str) -> None:
+        if not isinstance(name, str):
+            raise ValueError(f"the attribute name must be a str, got {name!r}")
+        if not hasattr(self.envs[0], name):
+            raise AttributeError(
+                f"the envs ({type(self.envs[0]).__name__}) have no attribute {name!r}"
+            )
 
     def _require_reset(self) -> None:
         if not self._was_reset:
