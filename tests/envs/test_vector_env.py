@@ -326,3 +326,48 @@ def test_call_and_set_attr_refuse_bad_names_and_change_nothing() -> None:
         assert "\n" not in str(exc.value)
     with pytest.raises(ValueError, match="must be a str"):
         native.get_attr(3)  # type: ignore[arg-type]
+
+
+_ARR = np.arange(2.0)
+#: lists of 3 env infos (None: the env gave none) in the shapes a vector step can meet
+_INFO_CASES: dict[str, list[Any]] = {
+    "same keys, nested": [
+        {"a": 1.0, "s": "x", "m": np.array([True, False]), "r": {"u": 0.5, "v": -1.0}},
+        {"a": 2.0, "s": "yy", "m": np.array([False, False]), "r": {"u": 1.5, "v": 0.0}},
+        {"a": -0.0, "s": "", "m": np.array([True, True]), "r": {"u": 2.5, "v": 1.0}},
+    ],
+    "same keys, another order": [
+        {"a": 1, "b": True},
+        {"b": False, "a": 2},
+        {"a": 3, "b": True},
+    ],
+    "as many keys, not the same": [
+        {"a": 1.0, "b": 2.0},
+        {"a": 3.0, "c": 4.0},
+        {"b": 5.0, "a": 6.0},
+    ],
+    "one key": [{"t": 0.5}, {"t": 1.5}, {"t": 2.5}],
+    "an env without info": [{"a": 1.0}, None, {"a": 3.0}],
+    "empty dicts": [{}, {}, {}],
+    "final_obs and objects": [
+        {"final_obs": _ARR, "final_info": {"k": (1, 2)}, "a": np.float32(1.0)},
+        {"final_obs": _ARR + 1, "final_info": {"k": ()}, "a": np.float32(2.0)},
+        {"final_obs": _ARR + 2, "final_info": {"k": (3,)}, "a": np.float32(3.0)},
+    ],
+    "a key missing in one env": [{"a": 1.0, "b": 1.0}, {"a": 2.0}, {"a": 3.0, "b": 3.0}],
+}
+
+
+@pytest.mark.parametrize("case", list(_INFO_CASES))
+def test_batched_info_is_gymnasium_s_add_info_env_by_env(case: str) -> None:
+    """The vector info is what ``VectorEnv._add_info`` builds env by env (SyncVectorEnv's
+    rule), keys and masks in the same order, for every shape of info list."""
+    envs = LeaderFollowVectorEnv(num_envs=3)
+    infos = _INFO_CASES[case]
+    ref: dict[str, Any] = {}
+    for i, info in enumerate(infos):
+        if info is not None:
+            ref = envs._add_info(ref, info, i)
+    got = envs._batch_infos(infos)
+    assert list(got) == list(ref)
+    assert data_equivalence(got, ref, exact=True)

@@ -25,6 +25,7 @@ the single env's info, an array over the envs, with its ``_key`` mask (nested di
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Iterator, Sequence
 from typing import Any
 
@@ -54,6 +55,27 @@ Transition = tuple[
 _MOVING_METHODS = frozenset({"step", "reset", "set_state", "close"})
 
 _REFUSED_KINDS = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes"}
+
+
+def _columns(
+    infos: Sequence[dict[str, Any] | None],
+) -> tuple[tuple[str, ...], list[tuple[Any, ...]]] | None:
+    """``(keys, columns)`` of info dicts that all have the same keys (``columns[j]``: key
+    ``keys[j]`` of every dict, in the first dict's key order), else None."""
+    first = infos[0]
+    if first is None or not first:
+        return None
+    keys = tuple(first)
+    if not all(d is not None and len(d) == len(keys) for d in infos):
+        return None
+    get = operator.itemgetter(*keys)
+    try:
+        rows = [get(d) for d in infos]  # type: ignore[arg-type]  # (None ruled out above)
+    except KeyError:  # as many keys, not the same ones
+        return None
+    if len(keys) == 1:  # (an itemgetter of one key returns the value itself)
+        return keys, [tuple(rows)]
+    return keys, list(zip(*rows, strict=True))
 
 
 class LeaderFollowVectorEnv(VectorEnv):
@@ -323,12 +345,10 @@ class LeaderFollowVectorEnv(VectorEnv):
         the dtype for arrays, an object array otherwise and for ``final_obs``), nested dicts
         recurse, and ``_key`` masks the envs that have the key; keys in order of appearance.
         """
-        first_info = infos[0]
-        if first_info is not None and all(
-            d is not None and d.keys() == first_info.keys() for d in infos
-        ):
-            return self._batch_same_keys(infos)  # type: ignore[arg-type]
-        return self._batch_general(infos)
+        columns = _columns(infos)
+        if columns is None:
+            return self._batch_general(infos)
+        return self._batch_columns(infos, *columns)  # type: ignore[arg-type]
 
     def _batch_general(self, infos: Sequence[dict[str, Any] | None]) -> dict[str, Any]:
         """:meth:`_batch_infos` for any mix of keys (some envs without info or keys)."""
@@ -364,19 +384,23 @@ class LeaderFollowVectorEnv(VectorEnv):
             out[f"_{key}"] = np.array(present, dtype=np.bool_)
         return out
 
-    def _batch_same_keys(self, infos: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    def _batch_columns(
+        self,
+        infos: Sequence[dict[str, Any]],
+        keys: tuple[str, ...],
+        columns: list[tuple[Any, ...]],
+    ) -> dict[str, Any]:
         """:meth:`_batch_infos` when every env has the same keys (the usual case): one array
-        per key straight from the column of values, all masks True."""
+        per key straight from its column of values (``columns[j]``: key ``keys[j]`` over the
+        envs), all masks True."""
         n = self.num_envs
         out: dict[str, Any] = {}
-        masks = iter(np.ones((len(infos[0]), n), dtype=np.bool_))  # one row (own mask) per key
-        for key, first in infos[0].items():
-            values = [d[key] for d in infos]
+        masks = iter(np.ones((len(keys), n), dtype=np.bool_))  # one row (own mask) per key
+        for key, values in zip(keys, columns, strict=True):
+            first = values[0]
             tv = type(first)
             if key == "final_obs":
-                array: Any = np.empty(n, dtype=object)
-                for i, v in enumerate(values):
-                    array[i] = v
+                array: Any = np.fromiter(values, dtype=object, count=n)
             elif isinstance(first, dict):
                 array = self._batch_infos(values)
             elif tv is float or tv is bool or tv is int or issubclass(tv, np.number):
@@ -386,9 +410,7 @@ class LeaderFollowVectorEnv(VectorEnv):
                 if array.shape != (n, *first.shape):  # ragged: leave it to the general path
                     return self._batch_general(infos)
             else:
-                array = np.empty(n, dtype=object)
-                for i, v in enumerate(values):
-                    array[i] = v
+                array = np.fromiter(values, dtype=object, count=n)
             out[key] = array
             out[f"_{key}"] = next(masks)
         return out
