@@ -467,17 +467,17 @@ def ppo_fps(
     kwargs = algo_kwargs(hp)
     policy = hp.get("policy", "MlpPolicy")
 
-    def cartpole() -> Any:
-        venv = make_vec_env("CartPole-v1", n_envs=n, seed=seed, vec_env_cls=DummyVecEnv)
+    def normalized(venv: Any) -> Any:  # (the preset's VecNormalize, as train.make_envs wraps)
         vn = _vecnormalize_kwargs(hp)
         return VecNormalize(venv, **vn) if vn is not None else venv
+
+    def cartpole() -> Any:
+        return normalized(make_vec_env("CartPole-v1", n_envs=n, seed=seed, vec_env_cls=DummyVecEnv))
 
     def replay() -> Any:
         native = make_envs(env_id, n, seed, hp, "native")
         inner = native.venv if isinstance(native, VecNormalize) else native
-        venv = _replay_vec_env(inner, int(hp["n_steps"]) * 4, seed)
-        vn = _vecnormalize_kwargs(hp)
-        return VecNormalize(venv, **vn) if vn is not None else venv
+        return normalized(_replay_vec_env(inner, int(hp["n_steps"]) * 4, seed))
 
     makers = {
         f"{env_id} native VecEnv": lambda: make_envs(env_id, n, seed, hp, "native"),
