@@ -46,7 +46,7 @@ def _pursuit_actions(env_id: str, seed: int) -> list[np.ndarray]:
     return actions
 
 
-def _play(env: LeaderFollowEnv, actions: list[np.ndarray]) -> list[Step]:
+def _play(env: gymnasium.Env, actions: list[np.ndarray]) -> list[Step]:
     out: list[Step] = []
     for a in actions:
         obs, r, term, trunc, info = env.step(a)
@@ -131,6 +131,41 @@ def test_pickled_state_restores_into_another_env(episode: Episode) -> None:
     _assert_same(first, _play(fresh, rest))
     env.set_state(again)
     _assert_same(first, _play(env, rest))
+
+
+def test_restore_into_a_fresh_made_env_reset_through_its_wrappers(episode: Episode) -> None:
+    """``gymnasium.make``'s wrappers start an episode only in their own ``reset``: reset the
+    made env (any seed), then restore; it continues bit for bit, stepped through them."""
+    env_id, seed, actions = episode
+    made = gymnasium.make(env_id)
+    made.reset(seed=seed)
+    assert len(_play(made, actions[:WARMUP])) == WARMUP
+    state = made.unwrapped.get_state()
+    rest = actions[WARMUP:]
+    first = _play(made, rest)
+    assert WARMUP + len(first) < 200  # (the time limits, counted from each reset, stay silent)
+    fresh = gymnasium.make(env_id)
+    fresh.reset()
+    fresh.unwrapped.set_state(state)
+    _assert_same(first, _play(fresh, rest))
+
+
+def test_restore_into_a_never_reset_made_env_needs_its_reset_first() -> None:
+    """The bare env restores without a reset (the planners' scratch envs); its gymnasium.make
+    wrappers still refuse to step, and a reset then a restore recovers."""
+    env_id, _, actions = ep = _episode("TrajExt/LeaderFollow-v0")
+    state = _warm(ep).get_state()
+    rest = actions[WARMUP:]
+    bare = _raw(env_id, None)
+    bare.set_state(state)
+    first = _play(bare, rest)
+    fresh = gymnasium.make(env_id)
+    fresh.unwrapped.set_state(state)
+    with pytest.raises(gymnasium.error.ResetNeeded, match="reset"):
+        fresh.step(rest[0])
+    fresh.reset()
+    fresh.unwrapped.set_state(state)
+    _assert_same(first, _play(fresh, rest))
 
 
 def test_snapshot_does_not_alias_the_live_env() -> None:

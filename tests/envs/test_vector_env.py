@@ -234,6 +234,80 @@ def test_bad_actions_raise_one_line_and_change_nothing(bad: Any, match: str) -> 
         _same(x, y, "after a refused action")
 
 
+#: action dtypes the single env accepts (it converts them to float64 first), beyond float32/64
+_REAL_DTYPES = [
+    np.dtype(np.float16),
+    np.dtype(">f8"),
+    np.dtype(">f4"),
+    np.dtype(np.longdouble),
+    np.dtype(np.int8),
+    np.dtype(">i4"),
+    np.dtype(np.uint16),
+    np.dtype(np.int64),
+]
+
+
+@pytest.mark.parametrize("dtype", _REAL_DTYPES, ids=str)
+def test_every_real_dtype_the_single_env_accepts_steps_as_its_float64_actions(
+    dtype: np.dtype,
+) -> None:
+    """Actions of any real dtype give SyncVectorEnv's episode (single envs fed the same
+    arrays) and the episode of the same values as native float64 actions."""
+    n = 3
+    a = _actions(12, n, 2, seed=8)
+    if dtype.kind in "iu":
+        # small integers, some beyond [-1, 1] (clipped)
+        a = np.round(np.abs(a) * 2.0 if dtype.kind == "u" else a * 2.0)
+    typed = a.astype(dtype)
+    assert typed.dtype == dtype and typed.dtype != np.float64
+    native, sync = _pair("TrajExt/LeaderFollow-v0", n, **BUSY)
+    _run_both(native, sync, typed, seed=21)
+    as_f64 = gymnasium.make_vec(
+        "TrajExt/LeaderFollow-v0", num_envs=n, vectorization_mode="vector_entry_point", **BUSY
+    )
+    native.reset(seed=21)
+    as_f64.reset(seed=21)
+    for k in range(len(typed)):
+        for x, y in zip(
+            native.step(typed[k]), as_f64.step(typed[k].astype(np.float64)), strict=True
+        ):
+            _same(x, y, f"step {k} ({dtype} vs float64)")
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        [[True, 0.5], [0.0, 0.0]],
+        [[np.bool_(False), 0.5], [0.0, 0.0]],
+        [np.array([True, False]), np.array([0.1, 0.2])],
+        ((0.1, np.array(True)), (0.0, 0.0)),
+        np.zeros((2, 2), np.complex128),
+        np.zeros((2, 2), object),
+        np.zeros((2, 2), "datetime64[s]"),
+        np.zeros((2, 2), "timedelta64[s]"),
+        np.zeros((2, 2), "V8"),
+        np.full((2, 2), "0.5"),
+        np.full((2, 2), b"0.5"),
+    ],
+    ids=lambda b: type(b).__name__ + (f"-{b.dtype}" if isinstance(b, np.ndarray) else ""),
+)
+def test_vector_refuses_what_the_single_env_refuses(bad: Any) -> None:
+    single = gymnasium.make("TrajExt/LeaderFollow-v0")
+    single.reset(seed=1)
+    with pytest.raises(ValueError, match="real-valued numeric array"):
+        single.step(bad[0])
+    native = LeaderFollowVectorEnv(num_envs=2, level=1, max_episode_steps=200)
+    twin = LeaderFollowVectorEnv(num_envs=2, level=1, max_episode_steps=200)
+    native.reset(seed=1)
+    twin.reset(seed=1)
+    with pytest.raises(ValueError, match="real-valued numeric array") as exc:
+        native.step(bad)
+    assert "\n" not in str(exc.value)
+    a = _actions(1, 2, 2, seed=1)[0]
+    for x, y in zip(native.step(a), twin.step(a), strict=True):
+        _same(x, y, "after a refused action")
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -326,6 +400,93 @@ def test_call_and_set_attr_refuse_bad_names_and_change_nothing() -> None:
         assert "\n" not in str(exc.value)
     with pytest.raises(ValueError, match="must be a str"):
         native.get_attr(3)  # type: ignore[arg-type]
+
+
+#: core attributes set_attr may change (the cores read them live, or nothing reads them)
+_SETTABLE = {"np_random", "render_mode", "spec"}
+
+
+def _public_names(env: Any) -> list[str]:
+    return sorted(n for n in dir(env) if not n.startswith("_"))
+
+
+def test_set_attr_refuses_what_the_cores_would_not_honour_and_changes_nothing() -> None:
+    native = LeaderFollowVectorEnv(num_envs=2, level=1)
+    twin = LeaderFollowVectorEnv(num_envs=2, level=1)
+    native.reset(seed=2)
+    twin.reset(seed=2)
+    other = LeaderFollowVectorEnv(num_envs=1, level=1, v_max=0.5).config
+    config_before = native.get_attr("config")
+    with pytest.raises(ValueError, match=r"set_attr\(.config.\) refused: .*not be honoured") as exc:
+        native.set_attr("config", other)
+    assert "\n" not in str(exc.value)
+    assert native.get_attr("config") == config_before and other not in config_before
+    # every public attribute of the cores is either settable or refused, even set to itself
+    core = native.envs[0]
+    refused = [n for n in _public_names(core) if n not in _SETTABLE]
+    assert {"config", "solver", "restrictions", "world", "codec", "action_space"} <= set(refused)
+    for name in refused:
+        before = [vars(env).get(name, "absent") for env in native.envs]
+        with pytest.raises(ValueError, match=f"set_attr\\('{name}'\\) refused") as exc:
+            native.set_attr(name, getattr(core, name))
+        assert "\n" not in str(exc.value)
+        assert [vars(env).get(name, "absent") for env in native.envs] == before, name
+    a = _actions(3, 2, 2, seed=2)
+    for row in a:
+        for x, y in zip(native.step(row), twin.step(row), strict=True):
+            _same(x, y, "after refused set_attr")
+
+
+def test_set_attr_render_mode_and_np_random_are_honoured_like_sync() -> None:
+    pytest.importorskip("pygame")
+    n = 2
+    native, sync = _pair("TrajExt/LeaderFollowOpen-v0", n, render_mode="rgb_array")
+    native.reset(seed=6)
+    sync.reset(seed=6)
+    assert all(f is not None for f in native.render())  # (the cores built their renderers)
+    native.set_attr("render_mode", None)
+    assert native.get_attr("render_mode") == (None, None)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert native.envs[0].render() is None
+    native.set_attr("render_mode", "rgb_array")
+    assert all(f is not None and f.ndim == 3 for f in native.render())
+    with pytest.raises(ValueError, match="render_mode"):
+        native.set_attr("render_mode", "video")
+    with pytest.raises(ValueError, match="np_random"):
+        native.set_attr("np_random", 3)
+    assert native.get_attr("render_mode") == ("rgb_array",) * n
+    gens = [np.random.default_rng(100 + i) for i in range(n)]
+    native.set_attr("np_random", gens)
+    sync.set_attr("np_random", [np.random.default_rng(100 + i) for i in range(n)])
+    assert native.get_attr("np_random") == tuple(gens)
+    for k, row in enumerate(_actions(25, n, 2, seed=6)):
+        for x, y in zip(native.step(row), sync.step(row), strict=True):
+            _same(x, y, f"step {k} after set_attr('np_random')")
+
+
+@pytest.mark.parametrize("name", ["_step_clipped", "_ext", "_require", "__class__", "_np_random"])
+def test_call_get_attr_and_set_attr_take_public_names_only(name: str) -> None:
+    native = LeaderFollowVectorEnv(num_envs=2, level=1)
+    twin = LeaderFollowVectorEnv(num_envs=2, level=1)
+    native.reset(seed=3)
+    twin.reset(seed=3)
+    assert hasattr(native.envs[0], name)
+    for attempt in (
+        lambda: native.call(name, [0.5, 0.5]),
+        lambda: native.get_attr(name),
+        lambda: native.set_attr(name, None),
+    ):
+        with pytest.raises(ValueError, match=f"'{name}' is private") as exc:
+            attempt()
+        assert "\n" not in str(exc.value)
+    # nor through the cores' wrapper-attribute helpers
+    for method, args in (("get_wrapper_attr", (name,)), ("set_wrapper_attr", (name, None))):
+        with pytest.raises(ValueError, match=f"call\\('{method}'\\)"):
+            native.call(method, *args)
+    assert native.envs[0]._ext is not None
+    for row in _actions(3, 2, 2, seed=3):
+        for x, y in zip(native.step(row), twin.step(row), strict=True):
+            _same(x, y, "after refused private names")
 
 
 _ARR = np.arange(2.0)

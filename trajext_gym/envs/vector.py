@@ -20,17 +20,20 @@ reset info, ignoring its action); ``SAME_STEP`` (``final_obs``/``final_info`` in
 ``autoreset_mode=``. ``info`` is the dict of arrays Gymnasium vector envs return: every key of
 the single env's info, an array over the envs, with its ``_key`` mask (nested dicts such as
 ``rewards`` recursively; strings and tuples as object arrays). ``call``, ``get_attr`` and
-``set_attr`` are ``SyncVectorEnv``'s, on the cores.
+``set_attr`` are ``SyncVectorEnv``'s, on the cores, for public names only; ``call`` refuses the
+methods that would move an env and ``set_attr`` the attributes the cores would not honour.
 """
 
 from __future__ import annotations
 
+import inspect
 import operator
 from collections.abc import Iterator, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
@@ -53,8 +56,28 @@ Transition = tuple[
 #: core methods :meth:`LeaderFollowVectorEnv.call` refuses: they would change an env's episode
 #: without the vector env's bookkeeping (elapsed steps, autoresets, last observations)
 _MOVING_METHODS = frozenset({"step", "reset", "set_state", "close"})
+#: core methods :meth:`LeaderFollowVectorEnv.call` refuses: they would get or set any attribute,
+#: around the checks of ``get_attr`` and ``set_attr``
+_BYPASSING_METHODS = frozenset({"get_wrapper_attr", "set_wrapper_attr"})
+#: the core attributes :meth:`LeaderFollowVectorEnv.set_attr` changes, each honoured: a core reads
+#: ``render_mode`` at every render (its renderer is rebuilt for a new mode) and passes
+#: ``np_random`` to the leader at every step; ``spec`` is a record nothing computes from
+_SETTABLE_ATTRS = frozenset({"np_random", "render_mode", "spec"})
 
 _REFUSED_KINDS = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes"}
+#: the dtypes the clipping kernel reads; other real dtypes are converted to float64 first
+_KERNEL_DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
+
+
+def _holds_bool(seq: list[Any] | tuple[Any, ...]) -> bool:
+    """Whether a nested list/tuple holds a bool (Python, numpy or a bool array) anywhere: the
+    single env refuses a bool among numbers, which numpy would read as 0/1."""
+    for x in seq:
+        if isinstance(x, (bool, np.bool_)) or (isinstance(x, np.ndarray) and x.dtype.kind == "b"):
+            return True
+        if isinstance(x, (list, tuple)) and _holds_bool(x):
+            return True
+    return False
 
 
 def _columns(
@@ -204,8 +227,10 @@ class LeaderFollowVectorEnv(VectorEnv):
         self, actions: Any
     ) -> tuple[ObsArray, NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
         """Step every env with its row of ``actions`` ``(num_envs, action_dim)`` (see the
-        module docstring for the autoreset semantics). A wrong shape, a non-finite value or a
-        non-numeric array raises ``ValueError`` before any env moves."""
+        module docstring for the autoreset semantics). Any real dtype the single env takes
+        is taken, converted to float64 as it converts it. A wrong shape, a non-finite value or
+        what the single env refuses (booleans, also among numbers in a list; complex numbers;
+        strings; objects) raises ``ValueError`` before any env moves."""
         n = self.num_envs
         obs = np.empty(self._obs_shape, dtype=np.float32)
         rewards = np.zeros(n, dtype=np.float64)
@@ -275,15 +300,21 @@ class LeaderFollowVectorEnv(VectorEnv):
         """``SyncVectorEnv.call``: each core's method ``name`` called with the arguments, or
         its attribute's value when it is not callable, as a tuple over the envs.
 
-        ``name`` must be an attribute of the cores (``AttributeError`` otherwise), and not
-        one of :data:`_MOVING_METHODS` (``step``, ``reset``, ``set_state``, ``close``): those
-        would move an env behind this vector env's back (its time limit and autoreset
-        bookkeeping); use its own ``step``, ``reset`` and ``close``."""
+        ``name`` must be a public attribute of the cores (no leading underscore:
+        ``ValueError``; unknown: ``AttributeError``), and not one of :data:`_MOVING_METHODS`
+        (``step``, ``reset``, ``set_state``, ``close``): those would move an env behind this
+        vector env's back (its time limit and autoreset bookkeeping); use its own ``step``,
+        ``reset`` and ``close``. Nor ``get_wrapper_attr``/``set_wrapper_attr``, which would
+        reach any attribute around :meth:`get_attr`'s and :meth:`set_attr`'s checks."""
         self._require_attr(name)
         if name in _MOVING_METHODS:
             raise ValueError(
                 f"call({name!r}) would move the envs behind the vector env's back; "
                 "use the vector env's own step/reset/close"
+            )
+        if name in _BYPASSING_METHODS:
+            raise ValueError(
+                f"call({name!r}) would bypass the checks of get_attr/set_attr; use those"
             )
         results = []
         for env in self.envs:
@@ -292,24 +323,38 @@ class LeaderFollowVectorEnv(VectorEnv):
         return tuple(results)
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
-        """``SyncVectorEnv.get_attr``: :meth:`call` with no arguments (a method is called)."""
+        """``SyncVectorEnv.get_attr``: :meth:`call` with no arguments (a method is called;
+        the same names are refused)."""
         return self.call(name)
 
     def set_attr(self, name: str, values: list[Any] | tuple[Any, ...] | Any) -> None:
         """``SyncVectorEnv.set_attr``: set attribute ``name`` of every core, to ``values[i]``
         for a list or tuple of ``num_envs`` values, else to ``values`` itself.
 
-        An attribute the cores do not have raises ``AttributeError`` (it would be a no-op for
-        the envs' dynamics) and a list of the wrong length ``ValueError``; nothing is set then.
+        Only the attributes whose change the cores honour can be set (:data:`_SETTABLE_ATTRS`:
+        ``np_random``, a ``numpy.random.Generator``; ``render_mode``, None or
+        ``"rgb_array"``/``"human"``; ``spec``). Everything else raises a one-line
+        ``ValueError``: ``config`` and what is built from it (the solver, restrictions, world,
+        codec, spaces) are fixed at construction and cached in the cores' compiled state, so
+        a change would leave the dynamics on the old values; methods and read-only properties
+        are not data. A private name also raises ``ValueError``, an attribute the cores do not
+        have ``AttributeError``, a bad value or a list of the wrong length ``ValueError``;
+        nothing is set then.
         """
         self._require_attr(name)
+        if name not in _SETTABLE_ATTRS:
+            raise ValueError(self._unsettable(name))
         if not isinstance(values, (list, tuple)):
             values = [values] * self.num_envs
         if len(values) != self.num_envs:
             raise ValueError(
                 f"set_attr({name!r}) needs {self.num_envs} values (one per env), got {len(values)}"
             )
+        for value in values:
+            self._check_attr_value(name, value)
         for env, value in zip(self.envs, values, strict=True):
+            if name == "render_mode" and value != env.render_mode:
+                env.close()  # (drops its renderer, built for the old mode)
             setattr(env, name, value)
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
@@ -418,10 +463,42 @@ class LeaderFollowVectorEnv(VectorEnv):
     def _require_attr(self, name: str) -> None:
         if not isinstance(name, str):
             raise ValueError(f"the attribute name must be a str, got {name!r}")
+        if name.startswith("_"):
+            raise ValueError(
+                f"{name!r} is private: call, get_attr and set_attr take public names only"
+            )
         if not hasattr(self.envs[0], name):
             raise AttributeError(
                 f"the envs ({type(self.envs[0]).__name__}) have no attribute {name!r}"
             )
+
+    def _unsettable(self, name: str) -> str:
+        """The one-line reason :meth:`set_attr` refuses the existing public attribute ``name``."""
+        static = inspect.getattr_static(self.envs[0], name)
+        if isinstance(static, property):
+            why = "a read-only property of the cores"
+        elif callable(static):
+            why = "a method of the cores, not data"
+        else:
+            why = (
+                "the cores read it when built (their config and what is built from it are "
+                "cached in their compiled state), so a change would not be honoured; build a "
+                "new vector env instead"
+            )
+        return f"set_attr({name!r}) refused: {why} (settable: {sorted(_SETTABLE_ATTRS)})"
+
+    @staticmethod
+    def _check_attr_value(name: str, value: Any) -> None:
+        """A one-line ``ValueError`` for a value :meth:`set_attr` would make a core fail on."""
+        modes = LeaderFollowEnv.metadata["render_modes"]
+        if name == "render_mode" and value is not None and value not in modes:
+            raise ValueError(f"render_mode must be None or one of {modes}, got {value!r}")
+        if name == "np_random" and not isinstance(value, np.random.Generator):
+            raise ValueError(
+                f"np_random must be a numpy.random.Generator, got {type(value).__name__}"
+            )
+        if name == "spec" and value is not None and not isinstance(value, EnvSpec):
+            raise ValueError(f"spec must be None or an EnvSpec, got {type(value).__name__}")
 
     def _require_reset(self) -> None:
         if not self._was_reset:
@@ -475,6 +552,10 @@ class LeaderFollowVectorEnv(VectorEnv):
             raise ValueError(
                 f"{name} must be a real-valued numeric array, got {type(value).__name__}"
             )
+        if isinstance(value, (list, tuple)) and _holds_bool(value):
+            raise ValueError(
+                f"{name} must be a real-valued numeric array, got a bool in {type(value).__name__}"
+            )
         try:
             arr = value if isinstance(value, np.ndarray) else np.asarray(value)
         except Exception as exc:  # ragged sequences, ...
@@ -487,10 +568,14 @@ class LeaderFollowVectorEnv(VectorEnv):
 
     def _check_actions(self, actions: Any) -> list[list[float]]:
         """The actions checked as a whole (shape, finite) and clipped to [-1, 1] as the single
-        env clips them, as rows of Python floats (one compiled pass, ``clip_rows``)."""
+        env clips them, as rows of Python floats (one compiled pass, ``clip_rows``). A real
+        dtype other than native float32/float64 (float16, long double, byte-swapped, integers)
+        is first converted to float64 as the single env converts it."""
         a = self._as_numeric(actions, "actions")
         if a.shape != self._action_shape:
             raise ValueError(f"actions must have shape {self._action_shape}, got {a.shape}")
+        if a.dtype not in _KERNEL_DTYPES:
+            a = a.astype(np.float64)
         out = np.empty(a.shape)
         if clip_rows(a, out) >= 0:
             bad = np.flatnonzero(~np.isfinite(a).all(axis=1))[:10].tolist()
