@@ -24,6 +24,7 @@ Geometry shared by the heuristics (robot frame at the decision time ``t``, metre
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,6 +34,7 @@ from numpy.typing import NDArray
 
 from agents._kernels import pursuit_actions, pursuit_rows
 from agents.base import BaseDesignator, register, validate_action, validate_actions
+from trajext_gym._portable import atan2, norm2, unit_vectors
 from trajext_gym.envs import target_to_action
 
 __all__ = [
@@ -151,8 +153,8 @@ def _segment_clearance(a: FloatArray, b: FloatArray, points: FloatArray) -> Floa
         return np.full(b.shape[0], np.inf)
     d = b - a  # (K, 2)
     rel = points[None, :, :] - a  # (1, P, 2)
-    dd = np.einsum("kj,kj->k", d, d)
-    u = np.einsum("kpj,kj->kp", np.broadcast_to(rel, (b.shape[0], *points.shape)), d)
+    dd = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]  # (K,)
+    u = rel[:, :, 0] * d[:, None, 0] + rel[:, :, 1] * d[:, None, 1]  # (K, P)
     u = np.clip(u / np.maximum(dd, 1e-12)[:, None], 0.0, 1.0)
     closest = a + u[..., None] * d[:, None, :]
     return np.min(np.linalg.norm(points[None, :, :] - closest, axis=-1), axis=1)
@@ -191,7 +193,7 @@ class PursuitDesignator(BaseDesignator):
         self.clearance = self.scene.robot_radius + self.params.margin
         n = self.scene.lidar_rays
         ang = 2.0 * np.pi * np.arange(n) / n
-        self._ray_dirs = np.stack((np.cos(ang), np.sin(ang)), axis=1)
+        self._ray_dirs = unit_vectors(ang)
         self._hit_range = self.scene.lidar_range * (1.0 - 1e-6)
         k = self.params.n_dirs
         # avoid's candidate turns, in preference order: 0, +1, -1, +2, -2, ... (× 90°/n_dirs)
@@ -481,7 +483,7 @@ class FeasibleSearchDesignator(PursuitDesignator):
         c = self.config
         ang = 2.0 * np.pi * np.arange(self.search.n_angles) / self.search.n_angles
         radii = np.asarray(self.search.radii) * c.v_max * c.dt
-        dirs = np.stack((np.cos(ang), np.sin(ang)), axis=1)
+        dirs = unit_vectors(ang)
         grid = (radii[:, None, None] * dirs[None, :, :]).reshape(-1, 2)
         self._grid = np.concatenate((np.zeros((1, 2)), grid), axis=0)
         self.last_actions: NDArray[np.float32] = np.zeros(
@@ -510,14 +512,17 @@ class FeasibleSearchDesignator(PursuitDesignator):
         if obstacles.shape[0] and self.search.clearance_weight > 0:
             clear = _segment_clearance(anchor, pts, obstacles)
             cost = cost + self.search.clearance_weight * np.maximum(self.clearance - clear, 0.0)
-        speed = float(np.linalg.norm(d["velocity"])) / self.config.v_max
-        motion = anchor if float(np.linalg.norm(anchor)) > 1e-6 else d["velocity"]
-        if speed > 0 and float(np.linalg.norm(motion)) > 1e-9 and self.search.turn_weight > 0:
+        speed = norm2(d["velocity"]) / self.config.v_max
+        motion = anchor if norm2(anchor) > 1e-6 else d["velocity"]
+        if speed > 0 and norm2(motion) > 1e-9 and self.search.turn_weight > 0:
             # moving: prefer smooth continuations (sharp turns and off-line reversals leave the
             # robot in states where the next candidates all break the turn-rate limit)
             step = self._grid
-            heading = np.arctan2(motion[1], motion[0])
-            turn = np.abs(np.angle(np.exp(1j * (np.arctan2(step[:, 1], step[:, 0]) - heading))))
+            heading = math.atan2(float(motion[1]), float(motion[0]))
+            delta = atan2(step[:, 1], step[:, 0]) - heading  # wrapped to [-pi, pi] next
+            turn = np.abs(
+                atan2([math.sin(x) for x in delta.tolist()], [math.cos(x) for x in delta.tolist()])
+            )
             turn = np.where(np.linalg.norm(step, axis=1) > 1e-9, turn, 0.0)
             cost = cost + self.search.turn_weight * speed * np.minimum(turn, np.pi - turn)
         if speed * self.config.v_max > self.params.rest_speed and self.search.min_moving_step > 0:
@@ -542,11 +547,11 @@ class FeasibleSearchDesignator(PursuitDesignator):
         targets, cost = self.candidates(d)
         actions = self._actions(d, targets, stop=False)
         goal = self.pursuit_target(d)
-        leader_speed = float(np.linalg.norm(d["leader_velocity"]))
+        leader_speed = norm2(d["leader_velocity"])
         idle = (
             leader_speed < self.search.idle_speed
             and float(d["leader_visible"][0]) > 0.5
-            and float(np.linalg.norm(d["anchor"] - goal)) < self.search.idle_tolerance
+            and norm2(d["anchor"] - goal) < self.search.idle_tolerance
         )
         if idle:
             hold = self._hold(obs, d, base)
@@ -565,8 +570,8 @@ class FeasibleSearchDesignator(PursuitDesignator):
             # than the target's own step, stopping (then restarting from rest, where every
             # direction is reachable) serves better than a long detour
             best = int(np.argmin(np.where(usable, cost, np.inf)))
-            miss = float(np.linalg.norm(targets[best] - goal))
-            if miss > max(float(np.linalg.norm(goal - d["anchor"])), 0.3):
+            miss = norm2(targets[best] - goal)
+            if miss > max(norm2(goal - d["anchor"]), 0.3):
                 self.last_choice = -1
                 return self._actions(d, d["anchor"][None, :], stop=True)[0]
         if np.any(usable):

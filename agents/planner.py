@@ -67,6 +67,7 @@ from numpy.typing import NDArray
 
 from agents.base import BaseDesignator, register, validate_action
 from agents.heuristic import PursuitDesignator, PursuitParams
+from trajext_gym._portable import unit_vectors, weighted_sums
 from trajext_gym.envs.leader_follow import EnvState, LeaderFollowEnv
 
 __all__ = ["PLANNER_DEFAULTS", "OracleDesignator", "PlannerDesignator", "PlannerParams"]
@@ -196,7 +197,7 @@ class _SnapshotSearch(BaseDesignator):
         dim = self.config.action_dim
         p = self.params
         ang = 2.0 * np.pi * np.arange(p.n_angles) / p.n_angles
-        dirs = np.stack((np.cos(ang), np.sin(ang)), axis=1)
+        dirs = unit_vectors(ang)
         grid = (np.asarray(p.radii)[:, None, None] * dirs[None, :, :]).reshape(-1, 2)
         fixed = np.concatenate((np.zeros((1, 2)), grid), axis=0)  # the zero action, the grid
         if dim == 3:
@@ -207,7 +208,7 @@ class _SnapshotSearch(BaseDesignator):
         if p.snap is not None:
             n_dirs, snap_radii = p.snap
             th = 2.0 * np.pi * np.arange(n_dirs) / n_dirs
-            ring = np.stack((np.cos(th), np.sin(th)), axis=1)
+            ring = unit_vectors(th)
             pts = (np.asarray(snap_radii)[:, None, None] * ring[None, :, :]).reshape(-1, 2)
             self._snap_points = np.concatenate((np.zeros((1, 2)), np.clip(pts, -1.0, 1.0)))
         self.last_actions: NDArray[np.float32] = np.zeros((0, dim), np.float32)
@@ -289,13 +290,14 @@ class _SnapshotSearch(BaseDesignator):
             self.last_returns = returns
             wts = self.last_weights
             agg = self.params.aggregate
-            mean = returns @ wts
+            mean = weighted_sums(returns, wts)
             if agg == "mean":
                 scores[options] = mean
             elif agg == "min":
                 scores[options] = returns.min(axis=1)
             else:
-                std = np.sqrt(np.maximum(((returns - mean[:, None]) ** 2) @ wts, 0.0))
+                var = weighted_sums((returns - mean[:, None]) ** 2, wts)
+                std = np.sqrt(np.maximum(var, 0.0))
                 scores[options] = mean - self.params.risk_weight * std
             choice = options[int(np.argmax(scores[options]))]
         self.last_actions, self.last_scores, self.last_choice = actions, scores, choice
@@ -427,9 +429,10 @@ class PlannerDesignator(_SnapshotSearch):
         d = self.codec.decode(obs)
         h = sim.heading
         c, s = math.cos(h), math.sin(h)
-        rot = np.array(((c, -s), (s, c)))
-        position = sim.robot_position + rot @ d["leader_position"]
-        velocity = rot @ d["leader_velocity"]
+        (px, py), (vx, vy) = d["leader_position"].tolist(), d["leader_velocity"].tolist()
+        rx, ry = sim.robot_position.tolist()
+        position = np.array((rx + (c * px - s * py), ry + (s * px + c * py)))
+        velocity = np.array((c * vx - s * vy, s * vx + c * vy))
         return position, velocity
 
     def observe(self, state: EnvState, obs: NDArray[np.floating]) -> None:

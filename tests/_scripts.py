@@ -7,6 +7,7 @@ or in this process (:func:`load_script`, :func:`main_error`), and the one-line-e
 from __future__ import annotations
 
 import importlib.util
+import os
 import subprocess
 import sys
 from collections.abc import Callable, Mapping, Sequence
@@ -25,14 +26,18 @@ def run_script(
     env: Mapping[str, str] | None = None,
     timeout: float = 600,
 ) -> subprocess.CompletedProcess[str]:
-    """Run ``python ROOT/script args...`` and capture its output as text."""
+    """Run ``python ROOT/script args...`` and capture its output as text.
+
+    The script inherits this process's environment (the BLAS and CPU-dispatch settings of
+    ``make test-portable`` included), with ``env``'s variables set on top.
+    """
     return subprocess.run(
         [sys.executable, str(ROOT / script), *args],
         cwd=cwd,
         capture_output=True,
         text=True,
         timeout=timeout,
-        env=None if env is None else dict(env),
+        env={**os.environ, **(env or {})},
     )
 
 

@@ -31,8 +31,7 @@ KWARGS = {"follow_distance": 1.2, "max_episode_steps": 25}
 
 
 def run(*args: str, datasets: Path) -> subprocess.CompletedProcess[str]:
-    env = {"MINARI_DATASETS_PATH": str(datasets), "PATH": "/usr/bin:/bin"}
-    return run_script(SCRIPT, *args, env=env)
+    return run_script(SCRIPT, *args, env={"MINARI_DATASETS_PATH": str(datasets)})
 
 
 @pytest.fixture(scope="module")

@@ -28,11 +28,15 @@ from __future__ import annotations
 import importlib.abc
 import importlib.machinery
 import importlib.util
+import os
 import sys
 from types import ModuleType
 from typing import Any
 
 __version__ = "0.1.0"
+
+if "numba" not in sys.modules:  # numba reads it at import (trajext_gym._platform says why)
+    os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")
 
 ENV_IDS: dict[str, int] = {
     "TrajExt/LeaderFollowOpen-v0": 0,

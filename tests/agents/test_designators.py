@@ -453,10 +453,22 @@ def test_training_wrapper_puts_the_residual_inside_the_penalty() -> None:
 # -- pursuit's compiled avoidance scan vs a straightforward numpy reference -----------------------
 
 
-def _reference_avoid(pursuit: Any, d: dict[str, np.ndarray], target: np.ndarray) -> np.ndarray:
+#: the reference computes the candidate directions with numpy's ufuncs (CPU-dispatched: AVX-512
+#: ``arctan2`` differs from the C library's ``atan2`` the kernel calls) and ``np.linalg.norm``
+#: (a BLAS dot product): its waypoint may differ from the kernel's by a few ULPs of the step's
+#: scale, and a candidate whose clearance is within ``_DECISION_EPS`` of the limit may be taken
+#: by one and refused by the other. Elsewhere both must make the same choice.
+_AVOID_ULPS = 8
+_DECISION_EPS = 1e-9  # [m]
+
+
+def _reference_avoid(
+    pursuit: Any, d: dict[str, np.ndarray], target: np.ndarray
+) -> tuple[np.ndarray, float]:
     """``PursuitDesignator.avoid`` as plain numpy, one candidate at a time (the pre-kernel
     formulation: lidar points, the anchor's clearance, then each candidate segment's minimum
-    distance to the points by projection clamped to the segment)."""
+    distance to the points by projection clamped to the segment), with the smallest distance
+    between a tested candidate's clearance and the required one (how close the choice was)."""
     p = pursuit.params
     scene = pursuit.scene
     n_rays = scene.lidar_rays
@@ -469,7 +481,7 @@ def _reference_avoid(pursuit: Any, d: dict[str, np.ndarray], target: np.ndarray)
     step = target - anchor
     length = float(np.linalg.norm(step))
     if points.shape[0] == 0 or length < 1e-9:
-        return target
+        return target, np.inf
     here = float(np.min(np.linalg.norm(points - anchor, axis=1)))
     need = min(scene.robot_radius + p.margin, here - 1e-3)
     n = p.n_dirs
@@ -478,6 +490,7 @@ def _reference_avoid(pursuit: Any, d: dict[str, np.ndarray], target: np.ndarray)
         turns += [float(i), float(-i)]
     ang = np.arctan2(step[1], step[0]) + np.array(turns) * (np.pi / 2) / n
     cos, sin = np.cos(ang), np.sin(ang)
+    closest = np.inf
     for scale in (1.0, 0.6, 0.3):
         for k in range(ang.shape[0]):
             end = anchor + scale * length * np.array((cos[k], sin[k]))
@@ -485,21 +498,31 @@ def _reference_avoid(pursuit: Any, d: dict[str, np.ndarray], target: np.ndarray)
             rel = points - anchor
             u = (rel[:, 0] * seg[0] + rel[:, 1] * seg[1]) / max(seg[0] ** 2 + seg[1] ** 2, 1e-12)
             gap = points - (anchor + np.clip(u, 0.0, 1.0)[:, None] * seg)
-            if np.min(np.sqrt(gap[:, 0] ** 2 + gap[:, 1] ** 2)) >= need:
-                return end
-    return anchor.copy()
+            clearance = float(np.min(np.sqrt(gap[:, 0] ** 2 + gap[:, 1] ** 2)))
+            closest = min(closest, abs(clearance - need))
+            if clearance >= need:
+                return end, closest
+    return anchor.copy(), closest
 
 
 def _check_avoid_against_reference(
     pursuit: Any, d: dict[str, np.ndarray], target: np.ndarray
 ) -> str:
+    """The kernel's waypoint is the reference's within :data:`_AVOID_ULPS` ULPs of the step's
+    scale, with the same outcome, unless the reference's choice was within
+    :data:`_DECISION_EPS` of a clearance limit (then ``"near"``)."""
     got = pursuit.avoid(d, target)
-    want = _reference_avoid(pursuit, d, target)
+    want, closest = _reference_avoid(pursuit, d, target)
     assert got.dtype == np.float64 and got.shape == (2,)
-    assert got.tobytes() == want.tobytes(), (got, want)
-    if got is target or np.array_equal(got, target):
-        return "kept"
-    return "held" if np.array_equal(got, d["anchor"]) else "turned"
+    if closest < _DECISION_EPS:
+        return "near"
+    scale = max(float(np.max(np.abs(d["anchor"]))), float(np.max(np.abs(target - d["anchor"]))))
+    # (candidates lie far more than a few ULPs apart: closeness means the same candidate)
+    assert np.all(np.abs(got - want) <= _AVOID_ULPS * np.spacing(scale)), (got, want)
+    if np.array_equal(want, d["anchor"]):
+        assert np.array_equal(got, d["anchor"])
+        return "held"
+    return "kept" if np.allclose(want, target, rtol=0.0, atol=1e-12) else "turned"
 
 
 @given(
@@ -508,7 +531,7 @@ def _check_avoid_against_reference(
     ranges=st.lists(st.floats(0.05, 6.0), min_size=32, max_size=32),
 )
 @settings(max_examples=300, deadline=None)
-def test_pursuit_avoid_equals_the_numpy_reference_bit_for_bit(
+def test_pursuit_avoid_equals_the_numpy_reference_within_ulps(
     anchor: tuple[float, float], step: tuple[float, float], ranges: list[float]
 ) -> None:
     env = gym.make("TrajExt/LeaderFollow-v0")
@@ -521,12 +544,12 @@ def test_pursuit_avoid_equals_the_numpy_reference_bit_for_bit(
 
 def test_pursuit_avoid_equals_the_reference_on_random_and_recorded_scenes() -> None:
     """Random cluttered scenes (every outcome: kept, turned or shortened, held) and the decoded
-    observations of a Cluttered rollout give the reference's waypoint bit for bit."""
+    observations of a Cluttered rollout give the reference's waypoint (within ULPs)."""
     env = gym.make("TrajExt/LeaderFollowCluttered-v0")
     pursuit = agents.make_designator("pursuit", env)
     rng = np.random.default_rng(7)
     d = pursuit.decode(env.reset(seed=0)[0])
-    outcomes: dict[str, int] = {"kept": 0, "turned": 0, "held": 0}
+    outcomes: dict[str, int] = {"kept": 0, "turned": 0, "held": 0, "near": 0}
     for _ in range(3000):
         d["anchor"] = rng.uniform(-0.3, 0.3, 2)
         lidar = np.full(32, pursuit.scene.lidar_range)
@@ -535,7 +558,8 @@ def test_pursuit_avoid_equals_the_reference_on_random_and_recorded_scenes() -> N
         d["lidar"] = lidar
         target = d["anchor"] + rng.uniform(-0.8, 0.8, 2)
         outcomes[_check_avoid_against_reference(pursuit, d, target)] += 1
-    assert min(outcomes.values()) > 50, outcomes
+    assert min(outcomes[k] for k in ("kept", "turned", "held")) > 50, outcomes
+    assert outcomes["near"] < 10, outcomes
     obs, _ = env.reset(seed=2)
     for _ in range(300):
         d = pursuit.decode(obs)

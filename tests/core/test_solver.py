@@ -362,3 +362,55 @@ def test_spectral_radius_reports_stability() -> None:
     assert PAPER.spectral_radius < 1.0
     assert ExtensionSolver(n=7, m=2, objective="min-norm").spectral_radius > 1.0
     assert ExtensionSolver(n=7, m=2, objective="min-jerk").spectral_radius < 1.0
+
+
+# -- the maps are exact rationals rounded once: the same floats on every machine -----------------
+
+
+def _sympy_maps(n: int, m: int, dt: float, objective: str, continuity: str) -> tuple[list, list]:
+    """``(G, g)`` from an independent exact solution: the optimality (KKT) system of the QP
+    solved by sympy in rationals (``dt`` read as the exact value of its float)."""
+    sp = pytest.importorskip("sympy")
+    step = sp.Rational(dt)
+    tau = sp.Symbol("tau")
+    c = sp.symbols(f"c0:{n + 1}")
+    p = sp.symbols(f"p0:{n + 1}")
+    w = sp.Symbol("w")
+    f = sum(c[i] * tau**i for i in range(n + 1))
+    prev = sum(p[i] * tau**i for i in range(n + 1))
+    eqs = [f.subs(tau, 0) - prev.subs(tau, step)]
+    eqs.append(sp.diff(f, tau).subs(tau, 0) - sp.diff(prev, tau).subs(tau, step))
+    if continuity == "C2":
+        eqs.append(sp.diff(f, tau, 2).subs(tau, 0) - sp.diff(prev, tau, 2).subs(tau, step))
+    eqs += [f.subs(tau, j * step) - prev.subs(tau, (j + 1) * step) for j in range(1, m)]
+    eqs += [f.subs(tau, m * step) - w, sp.diff(f, tau).subs(tau, m * step)]
+    if objective == "min-norm":
+        cost = sum(ci**2 for ci in c[1:])
+    else:
+        order = 2 if objective == "min-acceleration" else 3
+        cost = sp.integrate(sp.diff(f, tau, order) ** 2, (tau, 0, m * step))
+    lam = sp.symbols(f"l0:{len(eqs)}")
+    lagrangian = cost + sum(li * e for li, e in zip(lam, eqs, strict=True))
+    sol = sp.solve([sp.diff(lagrangian, v) for v in (*c, *lam)], (*c, *lam), dict=True)[0]
+    big = [[float(sp.expand(sol[c[i]]).coeff(p[j])) for j in range(n + 1)] for i in range(n + 1)]
+    small = [float(sp.expand(sol[c[i]]).coeff(w)) for i in range(n + 1)]
+    return big, small
+
+
+@pytest.mark.parametrize(
+    ("n", "m", "dt", "objective", "continuity"),
+    [
+        (5, 2, 2.0, "min-norm", "C1"),
+        (6, 2, 0.1, "min-jerk", "C1"),
+        (6, 2, 1.5, "min-acceleration", "C2"),
+    ],
+)
+def test_maps_are_the_exact_solution_rounded_once(
+    n: int, m: int, dt: float, objective: str, continuity: str
+) -> None:
+    """Every entry of ``G`` and ``g`` is the float nearest to the exact rational solution of the
+    constraint rows and the objective (no BLAS, no LAPACK, no rounding before the last step)."""
+    s = ExtensionSolver(n=n, m=m, dt=dt, objective=objective, continuity=continuity)
+    big, small = _sympy_maps(n, m, dt, objective, continuity)
+    assert s.G.tolist() == big
+    assert s.g.tolist() == small

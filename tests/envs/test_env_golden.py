@@ -1,12 +1,16 @@
-"""Golden episodes: the env's transitions, bit for bit, against digests recorded from the code
-of 2026-12-20 before the step's stages were compiled (commit 62a8118), so that a rewrite of the
-step (compiled stages, array state) can show it changed nothing.
+"""Golden episodes: the env's transitions, bit for bit, against recorded digests, so that a
+rewrite of the step (compiled stages, array state) can show it changed nothing, and so that
+``make test-portable`` can show that the BLAS kernel and numpy's CPU dispatch change nothing.
+The digests were recorded on 2026-12-24 (version 0.1.0, extension maps computed exactly); the
+earlier ones, recorded on 2026-12-20 (commit 62a8118), matched the code up to that change.
 
 Each case plays whole episodes of one id and config under one designator and hashes, step by
 step, the observation, the reward (float64), ``terminated``/``truncated`` and the info entries
 that describe the step (acceptance, violation mask, stop/coast flags, state, collision, leader
 flags, distance, cost, reward terms, waypoint). ``random`` covers rejections, voluntary stops
-and coasting; ``pursuit`` covers long accepted runs, yielding and replanning leaders.
+and coasting; ``pursuit`` covers long accepted runs, yielding and replanning leaders;
+``feasible_search``, ``planner`` and ``oracle`` cover the what-if queries and snapshots the
+searching designators make their decisions with (and their own arithmetic).
 
 Regenerate the digests (only for an intended change of the episodes, with a CHANGELOG entry):
 ``python tests/envs/test_env_golden.py --write``.
@@ -54,7 +58,22 @@ CASES: list[tuple[str, str, dict[str, Any], str]] = [
         {"collision_check": False},
         "pursuit",
     ),
+    ("min-jerk-pursuit", "TrajExt/LeaderFollow-v0", {"objective": "min-jerk"}, "pursuit"),
+    (
+        "n7-m3-min-acceleration-random",
+        "TrajExt/LeaderFollow-v0",
+        {"n": 7, "m": 3, "objective": "min-acceleration"},
+        "random",
+    ),
+    ("default-feasible-search", "TrajExt/LeaderFollow-v0", {}, "feasible_search"),
+    ("cluttered-feasible-search", "TrajExt/LeaderFollowCluttered-v0", {}, "feasible_search"),
+    ("default-planner", "TrajExt/LeaderFollow-v0", {}, "planner"),
+    ("default-oracle", "TrajExt/LeaderFollow-v0", {}, "oracle"),
 ]
+
+#: steps per episode of the cases whose designator searches (snapshots and what-if queries):
+#: long enough to cover their rollouts, short enough for every run of the suite
+STEP_CAP: dict[str, int] = {"default-planner": 30, "default-oracle": 30}
 
 _INFO_KEYS = (
     "t",
@@ -99,8 +118,11 @@ def _feed(h: Any, value: Any) -> None:
         raise TypeError(f"cannot hash {type(value).__name__}")
 
 
-def digest(env_id: str, overrides: dict[str, Any], designator: str) -> dict[str, Any]:
-    """The case's digest and counts (steps, accepted, rejected, stops, coasting, collisions)."""
+def digest(
+    env_id: str, overrides: dict[str, Any], designator: str, cap: int | None = None
+) -> dict[str, Any]:
+    """The case's digest and counts (steps, accepted, rejected, stops, coasting, collisions),
+    each episode cut after ``cap`` steps if given."""
     env = gym.make(env_id, **overrides)
     d = make_designator(designator, env, seed=11)
     h = hashlib.sha256()
@@ -110,15 +132,16 @@ def digest(env_id: str, overrides: dict[str, Any], designator: str) -> dict[str,
         d.reset(seed=ep)
         _feed(h, obs)
         _feed(h, {k: info[k] for k in _INFO_KEYS})
-        done = False
+        done, t = False, 0
         while not done:
             obs, reward, terminated, truncated, info = env.step(d.act(obs, env))
             for value in (obs, float(reward), bool(terminated), bool(truncated)):
                 _feed(h, value)
             _feed(h, {k: info[k] for k in _INFO_KEYS})
             _feed(h, info["rewards"])
-            done = terminated or truncated
             counts["steps"] += 1
+            t += 1
+            done = terminated or truncated or t == cap
             counts["accepted"] += bool(info["accepted"])
             counts["rejected"] += bool(info["restriction_failed"])
             counts["stops"] += bool(info["voluntary_stop"])
@@ -139,7 +162,7 @@ def golden() -> dict[str, Any]:
 def test_episodes_match_the_recorded_digests(
     golden: dict[str, Any], name: str, env_id: str, overrides: dict[str, Any], designator: str
 ) -> None:
-    assert digest(env_id, overrides, designator) == golden[name]
+    assert digest(env_id, overrides, designator, STEP_CAP.get(name)) == golden[name]
 
 
 def test_the_cases_exercise_what_they_are_for(golden: dict[str, Any]) -> None:
@@ -156,6 +179,6 @@ if __name__ == "__main__":
     if sys.argv[1:] != ["--write"]:
         raise SystemExit("usage: python tests/envs/test_env_golden.py --write")
     DATA.parent.mkdir(exist_ok=True)
-    out = {name: digest(env_id, kw, des) for name, env_id, kw, des in CASES}
+    out = {name: digest(env_id, kw, des, STEP_CAP.get(name)) for name, env_id, kw, des in CASES}
     DATA.write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
     print(json.dumps(out, indent=1))

@@ -11,6 +11,8 @@ segment ``f`` in its own local time ``tau = sigma - dt`` (it starts at the junct
 
 In local time these rows do not depend on the step index ``k``, so the solution is a fixed affine
 map computed once: ``next = G @ prev + g[:, None] * waypoint[None, :]`` (the same for x and y).
+The map is computed exactly, in rational arithmetic from the float ``dt``, and each entry is
+rounded to float64 once: the same floats on every machine, whatever the BLAS library.
 The free coefficients (there are ``n + 1 - rows`` of them) are fixed by ``objective``:
 
 * ``"min-norm"`` -- the paper's mode (Eq. 21, ``D^+ H``): the minimum Euclidean norm of
@@ -24,7 +26,9 @@ from absolute times, a pseudo-inverse every step), kept for the accuracy tests a
 
 from __future__ import annotations
 
+import functools
 import math
+from fractions import Fraction
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -49,47 +53,130 @@ def _value_row(n: int, tau: float, order: int = 0) -> FloatArray:
     return row
 
 
-def _objective_matrix(n: int, objective: str, duration: float) -> FloatArray:
+def _exact_row(n: int, tau: Fraction, order: int = 0) -> list[Fraction]:
+    """:func:`_value_row` in exact rational arithmetic."""
+    return [
+        Fraction(math.perm(i, order)) * tau ** (i - order) if i >= order else Fraction(0)
+        for i in range(n + 1)
+    ]
+
+
+def _objective_exact(n: int, objective: str, duration: Fraction) -> list[list[Fraction]]:
     """Quadratic form ``Q`` (n+1, n+1) of the objective on the coefficient vector (one axis)."""
+    q = [[Fraction(0)] * (n + 1) for _ in range(n + 1)]
     if objective == "min-norm":
-        q = np.eye(n + 1)
-        q[0, 0] = 0.0  # A0 is fixed by the junction; the paper minimises |A1..An|
+        for i in range(1, n + 1):  # A0 is fixed by the junction; the paper minimises |A1..An|
+            q[i][i] = Fraction(1)
         return q
     order = 2 if objective == "min-acceleration" else 3
-    q = np.zeros((n + 1, n + 1))
     for i in range(order, n + 1):
         for j in range(order, n + 1):
             p = i + j - 2 * order + 1
-            q[i, j] = math.perm(i, order) * math.perm(j, order) * duration**p / p
+            q[i][j] = Fraction(math.perm(i, order) * math.perm(j, order), p) * duration**p
     return q
 
 
-def _qp_solution_map(a: FloatArray, q: FloatArray) -> FloatArray:
-    """Linear map ``M`` with ``c = M @ b`` minimising ``c^T q c`` subject to ``a @ c = b``.
+def _solve_exact(mat: list[list[Fraction]], rhs: list[list[Fraction]]) -> list[list[Fraction]]:
+    """``X`` with ``mat @ X = rhs``, by Gauss-Jordan elimination in rationals (exact: any
+    nonzero pivot will do). A singular ``mat`` raises ``ValueError``."""
+    size = len(mat)
+    aug = [list(mat[i]) + list(rhs[i]) for i in range(size)]
+    for col in range(size):
+        pivot = next((r for r in range(col, size) if aug[r][col] != 0), None)
+        if pivot is None:
+            raise ValueError("singular system")
+        aug[col], aug[pivot] = aug[pivot], aug[col]
+        inv = 1 / aug[col][col]
+        aug[col] = [v * inv for v in aug[col]]
+        for r in range(size):
+            f = aug[r][col]
+            if r != col and f != 0:
+                aug[r] = [v - f * w for v, w in zip(aug[r], aug[col], strict=True)]
+    return [row[size:] for row in aug]
 
-    Null-space method: ``c = a^+ b + N z`` with ``N`` an orthonormal basis of ``ker a``; the
-    minimiser over ``z`` solves ``(N^T q N) z = -N^T q a^+ b``. ``a`` must have full row rank and
-    ``q`` must be positive definite on ``ker a``: true for every setting the solver accepts (a
-    polynomial that satisfies the homogeneous rows and has zero 2nd (3rd) derivative is zero).
+
+def _exact_solution(
+    a: list[list[Fraction]], q: list[list[Fraction]], b: list[list[Fraction]]
+) -> FloatArray:
+    """``C = M @ b`` as float64, with ``c = M b`` minimising ``c^T q c`` subject to ``a c = b``.
+
+    Solved exactly from the optimality (KKT) system ``[[2q, a^T], [a, 0]] [c; l] = [0; b]`` in
+    rational arithmetic, then each entry rounded to the nearest float64 once: the maps are the
+    same floats on every machine, whatever the BLAS library or CPU. The system is regular when
+    ``a`` has full row rank and ``q`` is positive definite on ``ker a``: true for every setting
+    the solver accepts (a polynomial that satisfies the homogeneous rows and has zero 2nd (3rd)
+    derivative is zero).
     """
-    a_pinv = np.linalg.pinv(a)
-    _, s, vt = np.linalg.svd(a)
+    n1, rows, cols = len(q), len(a), len(b[0])
+    kkt = [[2 * q[i][j] for j in range(n1)] + [a[r][i] for r in range(rows)] for i in range(n1)]
+    kkt += [list(a[r]) + [Fraction(0)] * rows for r in range(rows)]
+    rhs = [[Fraction(0)] * cols for _ in range(n1)] + [list(row) for row in b]
+    try:
+        x = _solve_exact(kkt, rhs)
+    except ValueError:
+        raise ValueError(
+            f"the {rows} constraint rows are linearly dependent or leave the objective "
+            "unbounded on the free coefficients"
+        ) from None
+    return np.array([[float(v) for v in x[i]] for i in range(n1)], dtype=np.float64)
+
+
+def _check_conditioning(a: list[list[Fraction]]) -> None:
+    """Refuse constraint rows that float64 cannot use (``ValueError``).
+
+    The rows are independent in exact arithmetic for every setting the solver accepts, but at
+    large ``n`` and ``m * dt`` (columns ``tau^i``) they are numerically dependent: the segments'
+    float evaluation then misses the constraints by far more than rounding (decimetres at n=13,
+    m=8, dt=2 s). The test is the rows' numerical rank (singular values below ``1e-12`` of the
+    largest); only whether a setting is accepted depends on it, never a float of an episode.
+    """
+    s = np.linalg.svd(np.array([[float(v) for v in row] for row in a]), compute_uv=False)
     rank = int(np.sum(s > s[0] * 1e-12))
-    if rank < a.shape[0]:
-        raise ValueError(f"constraint rows are linearly dependent (rank {rank} < {a.shape[0]})")
-    null = vt[rank:].T
-    if null.shape[1] == 0:
-        sol = a_pinv
-    else:
-        reduced = null.T @ q @ null
-        sol = a_pinv - null @ np.linalg.solve(reduced, null.T @ q @ a_pinv)
-    # Iterative refinement of the right inverse (a @ sol = I): the Vandermonde rows are badly
-    # scaled for large n and m*dt (columns tau^i), which leaves constraint residuals up to ~1e-5
-    # (n=9, m=4, dt=5 s); each step squares the residual, and stays within the optimal family.
-    eye = np.eye(a.shape[0])
-    for _ in range(2):
-        sol = sol + sol @ (eye - a @ sol)
-    return np.asarray(sol, dtype=np.float64)
+    if rank < len(a):
+        raise ValueError(f"constraint rows are linearly dependent (rank {rank} < {len(a)})")
+
+
+@functools.lru_cache(maxsize=64)
+def _exact_maps(
+    n: int, m: int, dt: float, objective: str, continuity: str
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The extension map ``(G, g)`` and the restart map ``(r_pos, r_wp)``, read-only (cached:
+    every solver of one setting shares them)."""
+    step = Fraction(dt)
+    duration = m * step
+    q = _objective_exact(n, objective, duration)
+    one, zero = Fraction(1), Fraction(0)
+    # extension: rows of a (on the next coefficients) and of b (on (prev coeffs, waypoint))
+    a = [_exact_row(n, zero, 0), _exact_row(n, zero, 1)]
+    b = [[*_exact_row(n, step, 0), zero], [*_exact_row(n, step, 1), zero]]
+    if continuity == "C2":
+        a.append(_exact_row(n, zero, 2))
+        b.append([*_exact_row(n, step, 2), zero])
+    for j in range(1, m):
+        a.append(_exact_row(n, j * step, 0))
+        b.append([*_exact_row(n, (j + 1) * step, 0), zero])
+    a += [_exact_row(n, duration, 0), _exact_row(n, duration, 1)]
+    b += [[zero] * (n + 1) + [one], [zero] * (n + 2)]
+    _check_conditioning(a)
+    ext = _exact_solution(a, q, b)  # (n+1, n+2)
+    # restart from rest: position (then zero velocity / acceleration) at 0, waypoint at rest
+    a = [_exact_row(n, zero, 0), _exact_row(n, zero, 1)]
+    b = [[one, zero], [zero, zero]]
+    if continuity == "C2":
+        a.append(_exact_row(n, zero, 2))
+        b.append([zero, zero])
+    a += [_exact_row(n, duration, 0), _exact_row(n, duration, 1)]
+    b += [[zero, one], [zero, zero]]
+    rst = _exact_solution(a, q, b)  # (n+1, 2)
+    maps = (
+        np.ascontiguousarray(ext[:, : n + 1]),
+        np.ascontiguousarray(ext[:, n + 1]),
+        np.ascontiguousarray(rst[:, 0]),
+        np.ascontiguousarray(rst[:, 1]),
+    )
+    for arr in maps:
+        arr.setflags(write=False)
+    return maps
 
 
 # -- compiled affine maps (one kernel call per query) --------------------------------------------
@@ -256,67 +343,16 @@ class ExtensionSolver:
         self.duration = m * dt
         self.n_rows = rows
 
-        q = _objective_matrix(n, objective, self.duration)
-        big_g, small_g = self._build_extension(q)
-        big_g.setflags(write=False)
-        small_g.setflags(write=False)
+        big_g, small_g, r_pos, r_wp = _exact_maps(n, m, dt, objective, continuity)
         self._G = big_g
         self._g = small_g
         self._min_prev_duration = self.duration * (1.0 - 1e-12)
         self._rho: float | None = None
-        r_pos, r_wp = self._build_restart(q)
-        r_pos.setflags(write=False)
-        r_wp.setflags(write=False)
         self._r_pos = r_pos  # (n+1,): restart coeffs = outer(r_pos, position) + outer(r_wp, wp)
         self._r_wp = r_wp
         # writeable private copies for the kernels (a read-only array costs more to pass)
         self._Gk, self._gk = big_g.copy(), small_g.copy()
         self._rk_pos, self._rk_wp = r_pos.copy(), r_wp.copy()
-
-    # -- construction of the affine maps ----------------------------------------------------
-    def _build_extension(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-        n, m, dt = self.n, self.m, self.dt
-        rows_a: list[FloatArray] = []
-        rows_b: list[FloatArray] = []  # rhs as a linear function of (prev coeffs (n+1), waypoint)
-        zero_wp = np.zeros(n + 2)
-
-        def rhs_prev(sigma: float, order: int) -> FloatArray:
-            r = zero_wp.copy()
-            r[: n + 1] = _value_row(n, sigma, order)
-            return r
-
-        rows_a.append(_value_row(n, 0.0, 0))
-        rows_b.append(rhs_prev(dt, 0))
-        rows_a.append(_value_row(n, 0.0, 1))
-        rows_b.append(rhs_prev(dt, 1))
-        if self.continuity == "C2":
-            rows_a.append(_value_row(n, 0.0, 2))
-            rows_b.append(rhs_prev(dt, 2))
-        for j in range(1, m):
-            rows_a.append(_value_row(n, j * dt, 0))
-            rows_b.append(rhs_prev((j + 1) * dt, 0))
-        rows_a.append(_value_row(n, m * dt, 0))
-        r = zero_wp.copy()
-        r[n + 1] = 1.0
-        rows_b.append(r)
-        rows_a.append(_value_row(n, m * dt, 1))
-        rows_b.append(zero_wp.copy())
-        a = np.array(rows_a)
-        b = np.array(rows_b)
-        sol = _qp_solution_map(a, q) @ b  # (n+1, n+2)
-        return np.ascontiguousarray(sol[:, : n + 1]), np.ascontiguousarray(sol[:, n + 1])
-
-    def _build_restart(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-        n, dur = self.n, self.duration
-        rows_a = [_value_row(n, 0.0, 0), _value_row(n, 0.0, 1)]
-        rows_b = [[1.0, 0.0], [0.0, 0.0]]
-        if self.continuity == "C2":  # at rest: zero acceleration too
-            rows_a.append(_value_row(n, 0.0, 2))
-            rows_b.append([0.0, 0.0])
-        rows_a += [_value_row(n, dur, 0), _value_row(n, dur, 1)]
-        rows_b += [[0.0, 1.0], [0.0, 0.0]]
-        sol = _qp_solution_map(np.array(rows_a), q) @ np.array(rows_b)  # (n+1, 2)
-        return np.ascontiguousarray(sol[:, 0]), np.ascontiguousarray(sol[:, 1])
 
     # -- properties ---------------------------------------------------------------------------
     @property

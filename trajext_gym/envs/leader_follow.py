@@ -753,8 +753,15 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """Restore a snapshot from :meth:`get_state` (of this env or one with an equal config).
 
         The env then continues exactly as the env the snapshot was taken from did; the
-        snapshot itself is left unchanged (restore it as often as you like). Works on an env
-        that was never reset. :attr:`world` stays the same object (its contents are replaced).
+        snapshot itself is left unchanged (restore it as often as you like). :attr:`world`
+        stays the same object (its contents are replaced).
+
+        The bare env (this class, or ``env.unwrapped`` stepped on its own) restores even if it
+        was never reset. An env from ``gymnasium.make`` that was never reset: reset it first
+        (``env.reset()``, any seed), then restore. Its wrappers start an episode only in their
+        own ``reset``, which this method cannot reach (``OrderEnforcing`` refuses ``step``
+        with ``ResetNeeded``, ``TimeLimit`` has no step count yet); the restore then replaces
+        that reset's episode.
 
         Raises:
             ValueError: ``state`` is not an :class:`EnvState`, or it was taken from an env with
@@ -1163,9 +1170,12 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return np.array(self._waypoint_xy(float(a2[0]), float(a2[1])))
 
     def _waypoints(self, a2: FloatArray) -> FloatArray:
+        """:meth:`_waypoint_xy` of each row ``(K, 2)``, the same floats."""
         c, s = math.cos(self._heading), math.sin(self._heading)
-        rot = np.array(((c, -s), (s, c)))
-        return self.anchor[None, :] + (self.config.action_scale * a2) @ rot.T
+        S = self.config.action_scale
+        x, y = a2[:, 0] * S, a2[:, 1] * S
+        ax, ay = self._require().stop_point
+        return np.stack((ax + c * x - s * y, ay + s * x + c * y), axis=1)
 
     @staticmethod
     def _batch_mask(ev: BatchEvaluation, k: int) -> NDArray[np.bool_]:

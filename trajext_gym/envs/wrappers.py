@@ -13,6 +13,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
+from trajext_gym._portable import unit_vectors
+
 __all__ = ["DiscreteWaypoints"]
 
 
@@ -157,7 +159,7 @@ class DiscreteWaypoints(
         self.brake = bool(brake)
 
         theta = 2.0 * np.pi * np.arange(self.n_directions) / self.n_directions
-        dirs = np.stack((np.cos(theta), np.sin(theta)), axis=1)
+        dirs = unit_vectors(theta)
         rings = (r[:, None, None] * dirs[None, :, :]).reshape(-1, 2)  # ring-major
         xy = np.clip(rings, box.low[:2], box.high[:2])
         if self.include_none:

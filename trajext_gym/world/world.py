@@ -23,6 +23,7 @@ import numpy as np
 import pymunk
 from numpy.typing import ArrayLike, NDArray
 
+from trajext_gym._portable import unit_vectors
 from trajext_gym.core.polynomial import PolySegment
 from trajext_gym.world._kernels import CLEAR, UNSURE, thick_segment_verdict
 from trajext_gym.world.config import WorldConfig
@@ -101,7 +102,7 @@ class World:
         self.config = cfg
         n = cfg.lidar_rays
         self._ray_angles = 2.0 * math.pi * np.arange(n, dtype=np.float64) / n
-        self._ray_units = np.stack([np.cos(self._ray_angles), np.sin(self._ray_angles)], axis=1)
+        self._ray_units = unit_vectors(self._ray_angles)
         self._ray_deltas = cfg.lidar_range * self._ray_units
         self._space: pymunk.Space | None = None
         self._shape_index_map: dict[pymunk.Shape, int] = {}
