@@ -24,19 +24,25 @@ the mean for each: Student-t, Wilson score for the three rates):
 * ``decision_ms`` — mean wall-clock time of one designator call [ms] (not repeatable).
 
 A learned designator with several models reports each model (``"seeds"``: its bundle, its
-metrics) and the pool of all their episodes (the metrics at the top). With ``pursuit`` among the
-designators (``--baseline``), every other designator is compared with it *paired* on the same
-episodes (``"comparisons"``: the mean return difference with a bootstrap 95% CI, the fraction of
-episodes it is better, the verdict "better"/"worse"/"on par"; across training seeds also the IQM
-and the probability of improvement, from rliable: ``agents.stats``).
+metrics) and the pool of all their episodes (the metrics at the top). Every other designator is
+compared with the baseline (``--baseline``, a designator of the run; by default ``pursuit`` when it
+runs, else no comparisons) *paired* on the same episodes (``"comparisons"``: the mean return
+difference with a bootstrap 95% CI, the fraction of episodes it is better, the verdict
+"better"/"worse"/"on par"; across training seeds also the IQM and the probability of
+improvement, from rliable: ``agents.stats``).
 
 Models are model bundles (``agents.bundle``): ``--model`` takes a bundle directory or its
 ``model.zip``, or an RL Baselines3 Zoo run folder or one of its zips (``agents.zoo``: designator
-``zoo_<algo>``, its ``config.yml``'s residual ``env_wrapper`` re-applied); an incomplete or
-inconsistent bundle or Zoo run, or an env it was not trained for, is refused before any episode
-runs. Output paths are checked before any episode runs too. ``--rllib`` takes ``train_rllib.py``
-run folders or checkpoints (``agents.rllib``; designator ``rllib_<preset>``, its newest checkpoint
-acting deterministically), checked the same way.
+``zoo_<algo>``, its ``config.yml``'s residual ``env_wrapper`` re-applied). ``--rllib`` takes
+``train_rllib.py`` run folders or checkpoints (``agents.rllib``; designator ``rllib_<preset>``, its
+newest checkpoint acting deterministically).
+
+Bad input is a one-line error before any episode is played or any file written
+(``agents.evaluation``): an unknown designator or env id, an env given twice, ``--env-kwargs``
+that ``gymnasium.make`` or the env refuses, an incomplete, inconsistent or malformed bundle or Zoo
+run, one bundle given twice (however spelled: bundles are compared by content hash), a model that
+does not load or an env it was not trained for (every model is loaded for every env first), a
+``--baseline`` that is not a designator of the run, and unusable or colliding output paths.
 
 ``--json FILE``: one env → one object ``{"env_id", "episodes", "seed", "env_kwargs", "models",
 "designators": {NAME: {metrics...}}, "comparisons": {...}}``; several envs → a JSON list of such
@@ -62,7 +68,6 @@ from typing import Any
 import numpy as np
 
 from agents.cli import (
-    check_creatable,
     check_env_id,
     eval_seed,
     parse_args,
@@ -122,8 +127,12 @@ class EvalArgs:
         default=None,
         metadata={"help": "registered designators (default: random pursuit feasible_search)"},
     )
-    baseline: str = field(
-        default="pursuit", metadata={"help": "designator every other one is compared with"}
+    baseline: str | None = field(
+        default=None,
+        metadata={
+            "help": "designator every other one is compared with; must be in the run "
+            "(default: pursuit, when it runs)"
+        },
     )
     env_kwargs: str | None = field(
         default=None, metadata={"help": "JSON object of gymnasium.make kwargs for every env"}
@@ -151,6 +160,8 @@ class EvalArgs:
             self.designators = list(DEFAULT_DESIGNATORS)
         if len(set(self.designators)) != len(self.designators):
             raise ValueError(f"--designators has duplicates: {self.designators}")
+        if len(set(self.env)) != len(self.env):
+            raise ValueError(f"--env has duplicates: {self.env}")
 
     def parsed_env_kwargs(self) -> dict[str, Any]:
         """``--env-kwargs`` as a dict (``ValueError`` if it is not a JSON object)."""
@@ -160,37 +171,17 @@ class EvalArgs:
 # -- statistics -----------------------------------------------------------------------------------
 
 
-def _t_cdf(x: float, df: int) -> float:
-    """Student-t CDF at ``x >= 0`` by Simpson integration of the density (4001 nodes)."""
-    c = math.exp(math.lgamma((df + 1) / 2) - math.lgamma(df / 2)) / math.sqrt(df * math.pi)
-    u = np.linspace(0.0, x, 4001)
-    pdf = c * (1.0 + u * u / df) ** (-(df + 1) / 2)
-    h = x / 4000
-    simpson = h / 3 * (pdf[0] + pdf[-1] + 4 * pdf[1:-1:2].sum() + 2 * pdf[2:-1:2].sum())
-    return 0.5 + float(simpson)
-
-
 _Z975 = 1.959963984540054
 """0.975 quantile of the standard normal."""
 
 
-@functools.lru_cache(maxsize=256)
 def t_quantile_975(df: int) -> float:
-    """The 0.975 quantile of Student's t with ``df`` degrees of freedom (scipy-free).
+    """The 0.975 quantile of Student's t with ``df`` degrees of freedom (``scipy.stats.t``)."""
+    from scipy import stats
 
-    Exact for df 1 and 2; otherwise bisection on the numerically integrated CDF (|error| < 1e-6).
-    """
     if df < 1:
         raise ValueError(f"df must be >= 1, got {df}")
-    if df == 1:
-        return math.tan(math.pi * 0.475)
-    if df == 2:
-        return 0.95 / math.sqrt(2 * 0.975 * 0.025)
-    lo, hi = 1.9, 4.5
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if _t_cdf(mid, df) < 0.975 else (lo, mid)
-    return 0.5 * (lo + hi)
+    return float(stats.t.ppf(0.975, df))
 
 
 def mean_ci95(values: Sequence[float]) -> tuple[float, float, float, float]:
@@ -318,35 +309,6 @@ def run_episode(
     }
 
 
-def load_models(paths: Sequence[str] | None) -> dict[str, list[Any]]:
-    """Verified bundles (``agents.bundle.read_bundle``) grouped by designator name, in order."""
-    from agents.bundle import read_bundle
-
-    groups: dict[str, list[Any]] = {}
-    for path in paths or []:
-        bundle = read_bundle(path)
-        groups.setdefault(bundle.name, []).append(bundle)
-    return groups
-
-
-def check_outputs(args: EvalArgs) -> None:
-    """Refuse unusable ``--json`` / ``--plots`` paths before any episode runs."""
-    if args.json is not None:
-        path = Path(args.json)
-        if path.is_dir():
-            raise ValueError(f"--json {path} is a directory; name a file")
-        check_creatable(path.parent, "--json")
-    if args.plots is not None:
-        path = Path(args.plots)
-        if path.exists() and not path.is_dir():
-            raise ValueError(f"--plots {path} is a file; name a directory")
-        check_creatable(path, "--plots")
-    if args.video is not None:  # a writable folder, and imageio-ffmpeg installed
-        from agents.video import check_video_dir
-
-        check_video_dir(args.video)
-
-
 def _play(
     env: Any, designator: Any, args: EvalArgs, progress: Any, task: Any, trace_to: Any = None
 ) -> dict[str, list[float]]:
@@ -366,29 +328,26 @@ def _play(
 
 def evaluate_env(
     env_id: str,
+    env: Any,
     args: EvalArgs,
-    models: dict[str, list[Any]] | None = None,
+    models: dict[str, list[Any]],
+    policies: dict[str, list[Any]],
     progress: Any = None,
     task: Any = None,
-) -> tuple[dict[str, Any], dict[str, EpisodeTrace], Any]:
-    """Evaluate every designator of ``args`` and every model group on ``env_id``.
+) -> tuple[dict[str, Any], dict[str, EpisodeTrace]]:
+    """Evaluate every designator of ``args`` and every model group on ``env`` (``env_id``).
 
-    Returns (result, traces, env); ``result["comparisons"]`` compares each designator with
-    ``args.baseline`` (paired on the same episodes) when the baseline was evaluated.
+    ``policies[name]`` are the loaded designators of ``models[name]``'s bundles (for this env:
+    ``agents.evaluation.load_policies``). Returns (result, traces); ``result["comparisons"]``
+    compares each designator with ``args.baseline`` (paired on the same episodes), if any.
     """
-    import gymnasium as gym
-
     from agents import make_designator
-    from agents.learned import load_policy
 
-    env_kwargs = args.parsed_env_kwargs()
-    env = gym.make(env_id, **env_kwargs)
-    models = models or {}
     result: dict[str, Any] = {
         "env_id": env_id,
         "episodes": args.episodes,
         "seed": args.seed,
-        "env_kwargs": env_kwargs,
+        "env_kwargs": args.parsed_env_kwargs(),
         "models": {name: [str(b.location) for b in group] for name, group in models.items()},
         "designators": {},
     }
@@ -401,13 +360,7 @@ def evaluate_env(
     for name, group in models.items():
         seeds: list[dict[str, Any]] = []
         pooled: dict[str, list[float]] = {k: [] for k in PER_EPISODE}
-        for k, bundle in enumerate(group):
-            load = getattr(bundle, "load", None)  # agents.rllib.RLlibRun (--rllib)
-            policy = (
-                load(env)
-                if load
-                else load_policy(bundle.location, env, seed=eval_seed(args.seed, 0))
-            )
+        for k, (bundle, policy) in enumerate(zip(group, policies[name], strict=True)):
             keep = functools.partial(traces.__setitem__, name) if (args.plots and k == 0) else None
             per = _play(env, policy, args, progress, task, keep)
             for key, values in per.items():
@@ -417,7 +370,7 @@ def evaluate_env(
         metrics["seeds"] = seeds
         result["designators"][name] = metrics
     result["comparisons"] = compare(result["designators"], args.baseline)
-    return result, traces, env
+    return result, traces
 
 
 def _returns_matrix(metrics: dict[str, Any]) -> np.ndarray:
@@ -426,11 +379,12 @@ def _returns_matrix(metrics: dict[str, Any]) -> np.ndarray:
     return np.asarray(rows, dtype=np.float64)
 
 
-def compare(designators: dict[str, Any], baseline: str) -> dict[str, Any]:
-    """Each designator against ``baseline`` on the same episodes (``agents.stats``)."""
+def compare(designators: dict[str, Any], baseline: str | None) -> dict[str, Any]:
+    """Each designator against ``baseline`` on the same episodes (``agents.stats``); ``{}``
+    without a baseline."""
     from agents import stats
 
-    if baseline not in designators:
+    if baseline is None:
         return {}
     base = _returns_matrix(designators[baseline])[0]
     out: dict[str, Any] = {}
@@ -476,7 +430,6 @@ def print_table(result: dict[str, Any]) -> None:
         table.add_column(col, justify="right" if col != "designator" else "left")
     comparisons = result.get("comparisons", {})
     for name, m in result["designators"].items():
-        lo, hi = m["ci95_return"]
         diff = comparisons.get(name, {}).get("paired_difference")
         delta = (
             f"{diff['mean']:+.1f} [{diff['ci'][0]:+.1f}, {diff['ci'][1]:+.1f}] {diff['verdict']}"
@@ -486,54 +439,47 @@ def print_table(result: dict[str, Any]) -> None:
             else ""
         )
         poi = comparisons.get(name, {}).get("probability_of_improvement")
-        table.add_row(
-            name,
-            f"{m['mean_return']:.1f} [{lo:.1f}, {hi:.1f}]",
-            f"{m['success_rate']:.2f}",
-            f"{m['collision_rate']:.2f}",
-            f"{m['lost_rate']:.2f}",
-            f"{m['restriction_failures_per_episode']:.2f}",
-            f"{m['stops_per_episode']:.2f}",
-            f"{m['mean_distance_error']:.2f}",
-            f"{m['mean_decision_ms']:.2f}",
-            delta,
-            f"{poi['probability']:.2f}" if poi else "",
-        )
+        table.add_row(*_cells(name, m), delta, f"{poi['probability']:.2f}" if poi else "")
         for k, seed in enumerate(m.get("seeds", [])):
-            slo, shi = seed["ci95_return"]
-            table.add_row(
-                f"  {name} model {k}",
-                f"{seed['mean_return']:.1f} [{slo:.1f}, {shi:.1f}]",
-                f"{seed['success_rate']:.2f}",
-                f"{seed['collision_rate']:.2f}",
-                f"{seed['lost_rate']:.2f}",
-                f"{seed['restriction_failures_per_episode']:.2f}",
-                f"{seed['stops_per_episode']:.2f}",
-                f"{seed['mean_distance_error']:.2f}",
-                f"{seed['mean_decision_ms']:.2f}",
-                "",
-                "",
-            )
+            table.add_row(*_cells(f"  {name} model {k}", seed), "", "")
     console = Console() if sys.stdout.isatty() else Console(width=200)
     console.print(table)
 
 
+def _cells(label: str, m: dict[str, Any]) -> list[str]:
+    """A table row's label and metric cells (the comparison cells aside)."""
+    lo, hi = m["ci95_return"]
+    return [
+        label,
+        f"{m['mean_return']:.1f} [{lo:.1f}, {hi:.1f}]",
+        *(
+            f"{m[key]:.2f}"
+            for key in (
+                "success_rate",
+                "collision_rate",
+                "lost_rate",
+                "restriction_failures_per_episode",
+                "stops_per_episode",
+                "mean_distance_error",
+                "mean_decision_ms",
+            )
+        ),
+    ]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point (see the module docstring)."""
-    from rich.progress import Progress
+    from agents import REGISTRY, evaluation
 
     args = parse_args(EvalArgs, __doc__.splitlines()[0], argv)
-    from agents import REGISTRY
-
     assert args.designators is not None
     unknown = [d for d in args.designators if d not in REGISTRY]
     if unknown:
         raise ValueError(f"unknown designator(s) {unknown}; known: {sorted(REGISTRY)}")
     for env_id in args.env:
         check_env_id(env_id)
-    args.parsed_env_kwargs()
-    check_outputs(args)
-    models = load_models(args.model)
+    kwargs = args.parsed_env_kwargs()
+    models = evaluation.read_models(args.model)
     if args.rllib:  # RLlib checkpoints (agents.rllib) join the learned designators
         from agents.rllib import add_runs
 
@@ -541,17 +487,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     clash = sorted(set(models) & set(args.designators))
     if clash:
         raise ValueError(f"model designator name(s) {clash} clash with --designators")
-    _check_models_fit(models, args)
+    names = [*args.designators, *models]
+    args.baseline = evaluation.resolve_baseline(args.baseline, names)
+    evaluation.check_outputs(args.json, args.plots, args.video, args.env, names)
+    envs = evaluation.make_envs(args.env, kwargs)
+    try:
+        policies = evaluation.load_policies(models, envs, args.seed)
+        results = _run(args, envs, models, policies)
+    finally:
+        evaluation.close_all(envs.values())
+    for result in results:
+        print_table(result)
+    return 0
+
+
+def _run(
+    args: EvalArgs,
+    envs: dict[str, Any],
+    models: dict[str, list[Any]],
+    policies: dict[str, dict[str, list[Any]]],
+) -> list[dict[str, Any]]:
+    """Every env's result, each written (``--json``, ``--plots``, ``--video``) once it is done."""
+    from rich.progress import Progress
+
+    assert args.designators is not None
     results: list[dict[str, Any]] = []
     n_runs = len(args.designators) + sum(len(g) for g in models.values())
-    total = len(args.env) * n_runs * args.episodes
     with Progress(disable=not args.progress_bar, transient=True) as progress:
-        task = progress.add_task("episodes", total=total)
-        for env_id in args.env:
-            result, traces, env = evaluate_env(env_id, args, models, progress, task)
+        task = progress.add_task("episodes", total=len(envs) * n_runs * args.episodes)
+        for env_id, env in envs.items():
+            result, traces = evaluate_env(
+                env_id, env, args, models, policies[env_id], progress, task
+            )
             results.append(result)
             if args.json:  # rewritten after every env: a later failure loses nothing
-                _write_json(Path(args.json), results, len(args.env))
+                _write_json(Path(args.json), results, len(envs))
             if args.plots:
                 from agents import plots
 
@@ -559,29 +529,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.video:
                 from agents.video import evaluation_videos
 
-                assert args.designators is not None
                 kw = args.parsed_env_kwargs()
                 evaluation_videos(args.video, env_id, kw, args.designators, models, args.seed)
-            env.close()
-    for result in results:
-        print_table(result)
-    return 0
-
-
-def _check_models_fit(models: dict[str, list[Any]], args: EvalArgs) -> None:
-    """Every model loads for every env (spaces, robot settings) before any episode runs."""
-    import gymnasium as gym
-
-    from agents.bundle import check_env_matches
-
-    for env_id in args.env:
-        env = gym.make(env_id, **args.parsed_env_kwargs())
-        try:
-            for group in models.values():
-                for bundle in group:
-                    check_env_matches(bundle, env)
-        finally:
-            env.close()
+    return results
 
 
 def _write_json(path: Path, results: list[dict[str, Any]], n_envs: int) -> None:

@@ -8,7 +8,11 @@ A bundle is a directory holding
 * ``manifest.json`` — what the policy is: the algorithm, the designator name, the env id and the
   keyword arguments it was trained with, the training-time wrappers (residual base, discrete
   waypoint grid, rejection penalty), the observation/action spaces, the step count of the weights,
-  package versions, and the SHA-256 of every other file of the bundle.
+  package versions, the SHA-256 of every other file of the bundle, and ``manifest_sha256``: the
+  SHA-256 of the manifest's own canonical JSON (:func:`manifest_hash`: every field but this one,
+  keys sorted, no whitespace, ASCII), so an edited manifest (a changed residual scale, say) is
+  refused like an edited file. That hash covers the file hashes too, so it names the bundle's
+  whole content (:attr:`Bundle.content_hash`).
 
 ``train.py`` writes ``OUT/`` (final), ``OUT/best/`` (EvalCallback's best) and
 ``OUT/checkpoints/step_<N>/`` as bundles. The manifest is written last and every file is written
@@ -20,17 +24,25 @@ model zips) is read as a bundle too: :func:`read_bundle` hands it to ``agents.zo
 which builds the manifest from the run's ``config.yml`` and ``args.yml`` (designator
 ``zoo_<algo>``; its ``env_wrapper`` residual is re-applied in evaluation).
 
+:func:`read_bundle` checks every manifest field's type and shape (:func:`check_manifest`: an
+unknown field or key is an error, as is a missing one) and refuses a ``vecnormalize.pkl`` that
+the manifest does not list.
+
 **A bundle is code**: SB3 zips and ``vecnormalize.pkl`` are unpickled on load. :func:`read_bundle`
-checks the manifest's hashes before anything is unpickled, which catches corrupt and mixed-up
-files, not malice: load bundles only from a trusted source. A Zoo run has no hashes to check.
+checks the manifest's hashes before anything is unpickled, which catches corrupt, edited and
+mixed-up files, not malice (anyone can recompute a hash): load bundles only from a trusted
+source. A Zoo run has no hashes to check.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
+import re
 import shutil
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,18 +50,23 @@ from typing import Any
 __all__ = [
     "FORMAT",
     "MANIFEST",
+    "MANIFEST_HASH",
     "MODEL",
     "VECNORMALIZE",
     "Bundle",
     "check_env_matches",
+    "check_manifest",
     "make_manifest",
+    "manifest_hash",
     "read_bundle",
     "space_dict",
     "write_bundle",
 ]
 
-FORMAT = "trajext-gym-bundle/1"
+FORMAT = "trajext-gym-bundle/2"
+"""The manifest format; ``/1`` manifests had no ``manifest_sha256``."""
 MANIFEST = "manifest.json"
+MANIFEST_HASH = "manifest_sha256"
 MODEL = "model.zip"
 VECNORMALIZE = "vecnormalize.pkl"
 REQUIRED = (
@@ -66,7 +83,10 @@ REQUIRED = (
     "env_action_space",
     "num_timesteps",
     "files",
+    "seed",
+    "versions",
 )
+"""Every field of a manifest but :data:`MANIFEST_HASH`, which :func:`write_bundle` adds."""
 ROBOT_WORLD_FIELDS = ("robot_radius", "lidar_rays", "lidar_range")
 """World fields that shape what the policy sees or how the robot moves; the other world fields
 (obstacles, leader behaviour) may differ between training and evaluation (transfer)."""
@@ -79,6 +99,14 @@ def sha256(path: Path) -> str:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             digest.update(chunk)
     return digest.hexdigest()
+
+
+def manifest_hash(manifest: dict[str, Any]) -> str:
+    """Hex SHA-256 of ``manifest``'s canonical JSON without its :data:`MANIFEST_HASH` field
+    (keys sorted, no whitespace, ASCII): what ``manifest_sha256`` holds."""
+    body = {k: v for k, v in manifest.items() if k != MANIFEST_HASH}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True, default=str)
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
 
 
 def space_dict(space: Any) -> dict[str, Any]:
@@ -133,6 +161,12 @@ class Bundle:
         """The designator name the benchmark reports (``manifest["designator"]``)."""
         return str(self.manifest["designator"])
 
+    @property
+    def content_hash(self) -> str:
+        """:func:`manifest_hash` of the manifest: it covers every file's SHA-256, so two bundles
+        (or two spellings of one) with the same content hash are the same policy."""
+        return manifest_hash(self.manifest)
+
 
 def _replace_atomically(tmp: Path, final: Path) -> None:
     with open(tmp, "rb") as f:
@@ -146,8 +180,8 @@ def write_bundle(
     """Save ``model`` (+ ``vecnormalize`` statistics, if not None) as a bundle in ``directory``.
 
     ``manifest`` holds every :data:`REQUIRED` field except ``format``, ``normalize``, ``files``
-    and ``num_timesteps``, which are filled in here. Each file is written under a temporary name
-    and renamed; the manifest comes last. Returns the directory.
+    and ``num_timesteps``, which are filled in here, as is :data:`MANIFEST_HASH`. Each file is
+    written under a temporary name and renamed; the manifest comes last. Returns the directory.
     """
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
@@ -177,8 +211,10 @@ def write_bundle(
     missing = [k for k in REQUIRED if k not in full]
     if missing:
         raise ValueError(f"bundle manifest lacks {missing}")
+    full = json.loads(json.dumps(full, default=str))  # hashed as it will be read back
+    full[MANIFEST_HASH] = manifest_hash(full)
     tmp_manifest = out / f".{MANIFEST}.tmp"
-    tmp_manifest.write_text(json.dumps(full, indent=2, default=str))
+    tmp_manifest.write_text(json.dumps(full, indent=2))
     _replace_atomically(tmp_manifest, out / MANIFEST)
     return out
 
@@ -244,11 +280,13 @@ def read_bundle(path: str | Path) -> Bundle:
     """Locate and verify the bundle of ``path`` (its directory, or its ``model.zip``), or read
     an RL Zoo run folder or one of its zips (``agents.zoo.read_zoo_run``).
 
-    Nothing is unpickled here. Raises ``ValueError`` naming the problem: no manifest (not a
-    bundle — e.g. a ``model.zip`` copied out of its folder), an unreadable or incomplete
-    manifest, a missing file, a file whose SHA-256 differs from the manifest's, or statistics
-    present/absent against the manifest's ``normalize``; for a Zoo run, what
-    ``read_zoo_run`` refuses.
+    Nothing is unpickled here. Raises ``ValueError`` naming the problem in one line: no manifest
+    (not a bundle — e.g. a ``model.zip`` copied out of its folder), an unreadable manifest, a
+    malformed, missing or unknown field (:func:`check_manifest`), a manifest whose content
+    differs from its ``manifest_sha256``, a missing file, a file whose SHA-256 differs from the
+    manifest's, statistics present/absent against the manifest's ``normalize``, or a
+    ``vecnormalize.pkl`` the manifest does not list; for a Zoo run, what ``read_zoo_run``
+    refuses.
     """
     p = Path(path)
     if not p.exists():
@@ -268,22 +306,12 @@ def read_bundle(path: str | Path) -> Bundle:
             f"{MODEL}, {MANIFEST} and, when normalised, {VECNORMALIZE} together; a {MODEL} alone "
             f"cannot say how it was trained)."
         )
-    try:
-        manifest = json.loads(manifest_path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{manifest_path}: unreadable manifest ({exc})") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        raise ValueError(f"{manifest_path}: not a {FORMAT} manifest")
-    missing = [k for k in REQUIRED if k not in manifest]
-    if missing:
-        raise ValueError(f"{manifest_path}: manifest lacks field(s) {missing}")
+    manifest = _read_manifest(manifest_path)
     files = manifest["files"]
-    if not isinstance(files, dict) or MODEL not in files:
-        raise ValueError(f"{manifest_path}: manifest lists no {MODEL}")
-    if bool(manifest["normalize"]) != (VECNORMALIZE in files):
+    if not manifest["normalize"] and (directory / VECNORMALIZE).exists():
         raise ValueError(
-            f"{manifest_path}: normalize={manifest['normalize']} but {VECNORMALIZE} is "
-            f"{'not ' if VECNORMALIZE not in files else ''}listed"
+            f"{directory}: {VECNORMALIZE} is there but the manifest does not list it "
+            "(normalize=false): statistics of another run? remove it or re-save the bundle"
         )
     for name, digest in files.items():
         f = directory / name
@@ -294,6 +322,211 @@ def read_bundle(path: str | Path) -> Bundle:
                 f"{f}: content differs from the manifest's SHA-256 (corrupt, or from another run)"
             )
     return Bundle(directory, manifest)
+
+
+def _read_manifest(manifest_path: Path) -> dict[str, Any]:
+    """The parsed manifest, its fields checked (:func:`check_manifest`) and its own hash."""
+    try:
+        manifest = json.loads(manifest_path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{manifest_path}: unreadable manifest ({exc})") from None
+    if isinstance(manifest, dict) and manifest.get("format") == "trajext-gym-bundle/1":
+        raise ValueError(
+            f"{manifest_path}: a trajext-gym-bundle/1 manifest (no {MANIFEST_HASH}, so its own "
+            f"content is unverified); this version reads {FORMAT}: re-save the bundle"
+        )
+    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
+        raise ValueError(f"{manifest_path}: not a {FORMAT} manifest")
+    check_manifest(manifest, str(manifest_path))
+    if manifest_hash(manifest) != manifest[MANIFEST_HASH]:
+        raise ValueError(
+            f"{manifest_path}: content differs from its {MANIFEST_HASH} (the manifest was "
+            "edited, or is corrupt)"
+        )
+    return manifest
+
+
+# -- manifest schema --------------------------------------------------------------------------
+
+_HEX64 = re.compile(r"[0-9a-f]{64}")
+RESIDUAL_KEYS = ("base", "scale")
+DISCRETE_KEYS = ("base", "n_directions", "radii", "include_none", "brake")
+
+
+def _bad(where: str, field: str, want: str, got: Any) -> ValueError:
+    text = json.dumps(got, default=str)
+    text = text if len(text) <= 60 else text[:57] + "..."
+    return ValueError(f"{where}: manifest field {field} must be {want}, got {text}")
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _is_real(x: Any) -> bool:
+    """A finite JSON number (bools excluded)."""
+    return _is_int(x) or (isinstance(x, float) and math.isfinite(x))
+
+
+def _is_name(x: Any) -> bool:
+    """A non-empty name usable in file names: no path separator, control character or leading
+    dot (designator names end up in ``--video`` file names)."""
+    return (
+        isinstance(x, str)
+        and x != ""
+        and not x.startswith(".")
+        and not any(c in "/\\" or not c.isprintable() for c in x)
+    )
+
+
+def _check_keys(
+    where: str, field: str, value: Any, required: Sequence[str], optional: Sequence[str] = ()
+) -> None:
+    """``value`` is a mapping with every ``required`` key and no key outside ``optional``."""
+    if not isinstance(value, dict):
+        raise _bad(where, field, f"a mapping of {sorted({*required, *optional})}", value)
+    missing = sorted(set(required) - set(value))
+    unknown = sorted(set(value) - set(required) - set(optional))
+    if missing:
+        raise ValueError(f"{where}: manifest field {field} lacks key(s) {missing}")
+    if unknown:
+        raise ValueError(
+            f"{where}: manifest field {field} has unknown key(s) {unknown} "
+            f"(known: {sorted({*required, *optional})})"
+        )
+
+
+def check_manifest(m: dict[str, Any], where: str) -> None:
+    """Refuse a manifest whose fields are missing, unknown, or of the wrong type or shape.
+
+    Raises:
+        ValueError: one line, naming the field (``where`` first: the manifest's path).
+    """
+    from agents.learned import ALGORITHMS
+
+    missing = [k for k in (*REQUIRED, MANIFEST_HASH) if k not in m]
+    if missing:
+        raise ValueError(f"{where}: manifest lacks field(s) {missing}")
+    unknown = sorted(set(m) - {*REQUIRED, MANIFEST_HASH})
+    if unknown:
+        raise ValueError(f"{where}: manifest has unknown field(s) {unknown}")
+    if not (isinstance(m[MANIFEST_HASH], str) and _HEX64.fullmatch(m[MANIFEST_HASH])):
+        raise _bad(where, MANIFEST_HASH, "a hex SHA-256", m[MANIFEST_HASH])
+    if not isinstance(m["algo"], str) or m["algo"] not in ALGORITHMS:
+        raise _bad(where, "algo", f"one of {sorted(ALGORITHMS)}", m["algo"])
+    if not _is_name(m["designator"]):
+        raise _bad(where, "designator", "a name (no '/', no leading '.')", m["designator"])
+    if not (isinstance(m["env_id"], str) and m["env_id"]):
+        raise _bad(where, "env_id", "an env id", m["env_id"])
+    if not isinstance(m["normalize"], bool):
+        raise _bad(where, "normalize", "true or false", m["normalize"])
+    if not (_is_int(m["num_timesteps"]) and m["num_timesteps"] >= 0):
+        raise _bad(where, "num_timesteps", "an int >= 0", m["num_timesteps"])
+    if m["seed"] is not None and not _is_int(m["seed"]):
+        raise _bad(where, "seed", "an int or null", m["seed"])
+    versions = m["versions"]
+    if not (isinstance(versions, dict) and all(isinstance(v, str) for v in versions.values())):
+        raise _bad(where, "versions", "a mapping of package names to versions", versions)
+    for field in ("observation_space", "action_space", "env_action_space"):
+        _check_space(where, field, m[field])
+    _check_wrappers(where, m["wrappers"], m["action_space"]["type"])
+    _check_env(where, m["env_kwargs"], m["env_config"])
+    _check_files(where, m["files"], m["normalize"])
+
+
+def _check_space(where: str, field: str, space: Any) -> None:
+    """A :func:`space_dict`: ``Discrete`` with ``n >= 1``, or ``Box`` with a shape of ints >= 1
+    and ``low <= high`` lists of that many numbers (infinite bounds allowed, NaN not)."""
+    if not isinstance(space, dict) or space.get("type") not in ("Box", "Discrete"):
+        raise _bad(where, field, 'a space {"type": "Box" or "Discrete", ...}', space)
+    if space["type"] == "Discrete":
+        _check_keys(where, field, space, ("type", "n"))
+        if not (_is_int(space["n"]) and space["n"] >= 1):
+            raise _bad(where, f"{field}.n", "an int >= 1", space["n"])
+        return
+    _check_keys(where, field, space, ("type", "shape", "low", "high"))
+    shape = space["shape"]
+    if not (isinstance(shape, list) and shape and all(_is_int(d) and d >= 1 for d in shape)):
+        raise _bad(where, f"{field}.shape", "a non-empty list of ints >= 1", shape)
+    size = math.prod(shape)
+    for key in ("low", "high"):
+        bound = space[key]
+        ok = isinstance(bound, list) and len(bound) == size
+        if not (ok and all(_is_int(v) or (isinstance(v, float) and v == v) for v in bound)):
+            raise _bad(where, f"{field}.{key}", f"a list of {size} numbers (shape {shape})", bound)
+    if any(lo > hi for lo, hi in zip(space["low"], space["high"], strict=True)):
+        raise ValueError(f"{where}: manifest field {field} has low > high")
+
+
+def _check_wrappers(where: str, w: Any, action_type: str) -> None:
+    """``{residual, discrete, rejection_penalty}``: residual null or ``{base?, scale?}``, discrete
+    null or ``DiscreteWaypoints`` / ``ResidualWaypointChoice`` settings, penalty >= 0."""
+    _check_keys(where, "wrappers", w, ("residual", "discrete", "rejection_penalty"))
+    residual, discrete, penalty = w["residual"], w["discrete"], w["rejection_penalty"]
+    if not (_is_real(penalty) and penalty >= 0):
+        raise _bad(where, "wrappers.rejection_penalty", "a number >= 0", penalty)
+    if residual is not None:
+        _check_keys(where, "wrappers.residual", residual, (), RESIDUAL_KEYS)
+        if not residual or not _is_name(residual.get("base", "pursuit")):
+            raise _bad(where, "wrappers.residual", "null or {base: NAME, scale: S}", residual)
+        scale = residual.get("scale", 0.5)
+        if not (_is_real(scale) and scale > 0):
+            raise _bad(where, "wrappers.residual.scale", "a number > 0", scale)
+    if discrete is not None:
+        _check_keys(where, "wrappers.discrete", discrete, (), DISCRETE_KEYS)
+        radii = discrete.get("radii", [1.0])
+        checks = {
+            "base": _is_name(discrete.get("base", "pursuit")),
+            "n_directions": _is_int(discrete.get("n_directions", 1)),
+            "radii": isinstance(radii, list) and radii and all(_is_real(r) for r in radii),
+            "include_none": isinstance(discrete.get("include_none", True), bool),
+            "brake": isinstance(discrete.get("brake", False), bool),
+        }
+        bad = [k for k, ok in checks.items() if not ok]
+        if not discrete or bad:
+            key = f"wrappers.discrete{'.' + bad[0] if bad else ''}"
+            raise _bad(where, key, "DiscreteWaypoints settings of their types", discrete)
+        if "brake" in discrete and "base" in discrete:
+            raise ValueError(f"{where}: manifest field wrappers.discrete: brake needs no base")
+    if residual is not None and discrete is not None:
+        raise ValueError(f"{where}: manifest wrappers.residual and .discrete exclude each other")
+    if (discrete is not None) != (action_type == "Discrete"):
+        raise ValueError(
+            f"{where}: manifest action_space is {action_type} but wrappers.discrete is "
+            f"{'set' if discrete is not None else 'null'} (a grid policy acts in Discrete)"
+        )
+
+
+def _check_env(where: str, env_kwargs: Any, env_config: Any) -> None:
+    """``env_config`` has exactly the ``LeaderFollowConfig`` fields (``world`` the
+    ``WorldConfig`` ones, ``reward`` the ``RewardWeights`` ones); ``env_kwargs`` are keyword
+    arguments ``LeaderFollowConfig.from_kwargs`` accepts."""
+    from dataclasses import fields
+
+    from trajext_gym.envs.config import LeaderFollowConfig, RewardWeights, WorldConfig
+
+    _check_keys(where, "env_config", env_config, LeaderFollowConfig.field_names())
+    world = [f.name for f in fields(WorldConfig)]
+    _check_keys(where, "env_config.world", env_config["world"], world)
+    reward = [f.name for f in fields(RewardWeights)]
+    _check_keys(where, "env_config.reward", env_config["reward"], reward)
+    if not isinstance(env_kwargs, dict):
+        raise _bad(where, "env_kwargs", "a mapping of gymnasium.make keyword arguments", env_kwargs)
+    try:
+        LeaderFollowConfig.from_kwargs(**{"level": env_config["level"], **env_kwargs})
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{where}: manifest field env_kwargs is not valid ({exc})") from None
+
+
+def _check_files(where: str, files: Any, normalize: bool) -> None:
+    """``{model.zip: SHA-256}``, plus ``vecnormalize.pkl`` exactly when ``normalize``."""
+    expected = [MODEL, VECNORMALIZE] if normalize else [MODEL]
+    if not isinstance(files, dict) or sorted(files) != sorted(expected):
+        listed = sorted(files) if isinstance(files, dict) else files
+        raise _bad(where, "files", f"the SHA-256 of {expected} (normalize={normalize})", listed)
+    for name, digest in files.items():
+        if not (isinstance(digest, str) and _HEX64.fullmatch(digest)):
+            raise _bad(where, f"files.{name}", "a hex SHA-256", digest)
 
 
 REWARD_FIELDS: tuple[str, ...] = ("reward", "track_sigma")

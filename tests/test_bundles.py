@@ -97,6 +97,25 @@ def test_incomplete_or_mixed_bundle_is_refused(run_dir: Path, tmp_path: Path, da
         read_bundle(copy)
 
 
+def test_the_manifest_is_sealed_so_an_edited_residual_is_refused(
+    run_dir: Path, tmp_path: Path
+) -> None:
+    from agents.bundle import MANIFEST_HASH, manifest_hash, read_bundle
+
+    copy = tmp_path / "b"
+    shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("checkpoints", "tb"))
+    manifest = json.loads((copy / "manifest.json").read_text())
+    assert manifest[MANIFEST_HASH] == manifest_hash(manifest)  # train.py seals what it writes
+    assert read_bundle(copy).content_hash == manifest[MANIFEST_HASH]
+    # the same weights with another residual scale: another policy, so the bundle is refused
+    manifest["wrappers"]["residual"]["scale"] = 0.5
+    (copy / "manifest.json").write_text(json.dumps(manifest, indent=2))
+    with pytest.raises(ValueError, match=MANIFEST_HASH):
+        read_bundle(copy)
+    proc = run("evaluate.py", "--model", str(copy), "--episodes", "1")
+    assert_one_line_error(proc, f"content differs from its {MANIFEST_HASH}")
+
+
 def test_rl_zoo_run_folder_with_unreadable_config_is_refused_clearly(
     run_dir: Path, tmp_path: Path
 ) -> None:
