@@ -32,7 +32,7 @@ __all__ = ["TESTED_VERSIONS", "PortabilityWarning", "check_platform", "untested_
 #: package → (oldest, newest) ``major.minor`` on which the golden digests were checked
 TESTED_VERSIONS: dict[str, tuple[str, str]] = {
     "numpy": ("1.26", "2.4"),
-    "numba": ("0.60", "0.68"),
+    "numba": ("0.68", "0.68"),
 }
 
 

@@ -455,8 +455,8 @@ def test_training_wrapper_puts_the_residual_inside_the_penalty() -> None:
 
 #: the reference computes the candidate directions with numpy's ufuncs (CPU-dispatched: AVX-512
 #: ``arctan2`` differs from the C library's ``atan2`` the kernel calls) and ``np.linalg.norm``
-#: (a BLAS dot product): its waypoint may differ from the kernel's by a few ULPs of the step's
-#: scale, and a candidate whose clearance is within ``_DECISION_EPS`` of the limit may be taken
+#: (a BLAS dot product): its waypoint may differ from the kernel's by a few ULPs of the scale of
+#: ``|anchor| + |step|``, and a candidate whose clearance is within ``_DECISION_EPS`` of the limit may be taken
 #: by one and refused by the other. Elsewhere both must make the same choice.
 _AVOID_ULPS = 8
 _DECISION_EPS = 1e-9  # [m]
@@ -508,15 +508,15 @@ def _reference_avoid(
 def _check_avoid_against_reference(
     pursuit: Any, d: dict[str, np.ndarray], target: np.ndarray
 ) -> str:
-    """The kernel's waypoint is the reference's within :data:`_AVOID_ULPS` ULPs of the step's
-    scale, with the same outcome, unless the reference's choice was within
+    """The kernel's waypoint is the reference's within :data:`_AVOID_ULPS` ULPs of
+    ``|anchor| + |step|``, with the same outcome, unless the reference's choice was within
     :data:`_DECISION_EPS` of a clearance limit (then ``"near"``)."""
     got = pursuit.avoid(d, target)
     want, closest = _reference_avoid(pursuit, d, target)
     assert got.dtype == np.float64 and got.shape == (2,)
     if closest < _DECISION_EPS:
         return "near"
-    scale = max(float(np.max(np.abs(d["anchor"]))), float(np.max(np.abs(target - d["anchor"]))))
+    scale = float(np.max(np.abs(d["anchor"]))) + float(np.max(np.abs(target - d["anchor"])))
     # (candidates lie far more than a few ULPs apart: closeness means the same candidate)
     assert np.all(np.abs(got - want) <= _AVOID_ULPS * np.spacing(scale)), (got, want)
     if np.array_equal(want, d["anchor"]):
