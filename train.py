@@ -17,14 +17,25 @@ normalised, ``manifest.json`` with the algorithm, env, wrappers, spaces and file
 * ``OUT/`` itself — the final policy (``evaluate.py --model OUT``);
 * ``OUT/best/`` — the EvalCallback's best policy; ``eval/evaluations.npz`` its log;
 * ``OUT/checkpoints/step_<N>/`` every ``checkpoint_freq`` steps, saved between rollouts, so the
-  weights were trained on exactly N steps; each written to a temporary folder and renamed;
-* ``config.yml`` (the arguments and resolved hyperparameters), ``tb/`` TensorBoard logs,
-  ``summary.json`` (steps, wall time, steps/s, seed).
+  weights were trained on exactly N steps; each built in a hidden folder and renamed. An
+  off-policy algorithm's (SAC's) checkpoints and final bundle also hold its replay buffer
+  (``replay_buffer.pkl``);
+* ``config.yml`` (``script: train.py``, the arguments and resolved hyperparameters),
+  ``tb/`` TensorBoard logs, ``summary.json`` (steps, wall time, steps/s, seed).
+
+The run folder's layout, lock and checks live in ``agents.runs``. A training holds an exclusive
+lock on OUT (``OUT/.train.lock``, with its pid): a second one on the same OUT is refused.
 
 ``--resume`` continues from the newest intact checkpoint (a corrupt one is skipped with a warning)
-with every setting, the seed included, from the run's ``config.yml``, towards the same total or a
-larger ``--timesteps``; a finished run refuses it otherwise. ``--overwrite`` deletes every file of
-an earlier run in OUT first.
+with every setting, the seed included, from the run's ``config.yml``, checked as strictly as a
+fresh preset and against what the checkpoint holds; a flag that contradicts the saved run is
+refused. It goes on towards the saved step target or a larger ``--timesteps``, which is recorded
+in ``config.yml`` before training continues. The EvalCallback continues the run's evaluation
+history, so ``best/`` is replaced only by a model better than every earlier evaluation.
+``--overwrite`` deletes the files an earlier train.py run wrote in OUT, once everything else has
+been checked (the model is built first); a folder that holds no train.py run is left alone.
+
+Every refusal is one line on stderr (exit status 2), before anything is written or deleted.
 
 Seeds: training env ``rank`` is seeded ``seed + rank``; the EvalCallback env
 ``5·10^5 + seed·10^3``; ``evaluate.py`` uses ``10^6 + seed·10^4 + i`` (``agents.cli.eval_seed``).
@@ -36,7 +47,6 @@ import copy
 import dataclasses
 import inspect
 import json
-import shutil
 import sys
 import time
 import warnings
@@ -47,11 +57,10 @@ from typing import Any
 
 import yaml
 
+from agents import runs
 from agents.cli import (
     EVAL_CALLBACK_SEED_BASE,
     check_env_id,
-    check_out_folder,
-    load_run_config,
     package_versions,
     parse_args,
     run_main,
@@ -105,16 +114,11 @@ _POSITIVE_INTS = frozenset(
     {"n_steps", "batch_size", "n_epochs", "buffer_size", "gradient_steps", "target_update_interval"}
 )
 _UNIT_INTERVAL = frozenset({"gamma", "gae_lambda", "tau"})
-RUN_FILES = (
-    "model.zip",
-    "vecnormalize.pkl",
-    "manifest.json",
-    "config.yml",
-    "args.json",
-    "summary.json",
+SPACES = ("observation_space", "action_space")
+RESUME_KEEPS = tuple(
+    "algo hyperparams seed name vec_env n_envs normalize checkpoint_freq eval_freq".split()
 )
-RUN_DIRS = ("checkpoints", "best", "eval", "tb")
-"""What a run writes into OUT; ``--overwrite`` deletes exactly these."""
+"""Flags that ``--resume`` takes from the saved run: given, they must repeat its setting."""
 
 
 @dataclass
@@ -136,7 +140,9 @@ class TrainArgs:
     n_envs: int | None = field(
         default=None, metadata={"help": "parallel envs (default: the preset's n_envs)"}
     )
-    seed: int = field(default=0, metadata={"help": "run seed: env rank r gets seed+r"})
+    seed: int | None = field(
+        default=None, metadata={"help": "run seed: env rank r gets seed+r (default: 0)"}
+    )
     out: str = field(default="runs/ppo", metadata={"help": "output directory"})
     hyperparams: str | None = field(
         default=None,
@@ -182,7 +188,7 @@ class TrainArgs:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {value}")
         if self.eval_freq is not None and self.eval_freq < 0:
             raise ValueError(f"--eval-freq must be >= 0, got {self.eval_freq}")
-        if self.seed < 0:
+        if self.seed is not None and self.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {self.seed}")
         if self.threads <= 0:
             raise ValueError(f"--threads must be > 0, got {self.threads}")
@@ -192,6 +198,10 @@ class TrainArgs:
             raise ValueError("--resume and --overwrite exclude each other")
         if self.name is not None and not self.name.replace("_", "").replace("-", "").isalnum():
             raise ValueError(f"--name must be letters, digits, '_' or '-', got {self.name!r}")
+        if self.resume:
+            return  # algo, preset and seed are the saved run's (prepare checks any given here)
+        if self.seed is None:
+            self.seed = 0
         if self.algo is None:
             stem = Path(self.hyperparams).stem if self.hyperparams else "ppo"
             prefixes = [a for a in ALGOS if stem == a or stem.startswith(a + "_")]
@@ -236,7 +246,7 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def _check_value(path: Path, key: str, value: Any, default: Any) -> None:
+def _check_value(path: Path | str, key: str, value: Any, default: Any) -> None:
     """Type/range of one algorithm keyword, judged by the constructor's default."""
     where = f"{path}: {key}"
     if key in _SCHEDULES:
@@ -248,8 +258,7 @@ def _check_value(path: Path, key: str, value: Any, default: Any) -> None:
             raise ValueError(f"{where} must be a number > 0 or 'lin_<x>', got {value!r}")
         return
     if key == "policy_kwargs":
-        if not isinstance(value, dict):
-            raise ValueError(f"{where} must be a mapping, got {value!r}")
+        _check_policy_kwargs(where, value)
         return
     if key == "train_freq":
         ok = (isinstance(value, int) and not isinstance(value, bool) and value > 0) or (
@@ -275,16 +284,42 @@ def _check_value(path: Path, key: str, value: Any, default: Any) -> None:
         if key == "learning_starts" and value < 0:
             raise ValueError(f"{where} must be >= 0, got {value!r}")
     elif isinstance(default, float):
-        if key == "ent_coef" and isinstance(value, str) and value.startswith("auto"):
-            return
         if not _is_number(value) or value != value or abs(value) == float("inf"):
             raise ValueError(f"{where} must be a finite number, got {value!r}")
         if key in _UNIT_INTERVAL and not 0 < value <= 1:
             raise ValueError(f"{where} must be in (0, 1], got {value!r}")
         if value < 0:
             raise ValueError(f"{where} must be >= 0, got {value!r}")
+    elif key == "ent_coef":  # a string default: SAC-style, "auto" learns the coefficient
+        auto = isinstance(value, str) and (
+            value == "auto" or (value.startswith("auto_") and (_float_or_none(value[5:]) or 0) > 0)
+        )
+        if not auto and not (_is_number(value) and 0 <= value < float("inf")):
+            raise ValueError(f"{where} must be 'auto', 'auto_<x>' (x > 0) or >= 0, got {value!r}")
     elif isinstance(default, str) and not isinstance(value, str | int | float):
         raise ValueError(f"{where} must be a string or a number, got {value!r}")
+
+
+def _check_policy_kwargs(where: str, value: Any) -> None:
+    """A mapping; its ``net_arch`` a list of layer widths (ints > 0) or a mapping of such lists
+    per network (``pi``, ``vf``, ``qf``); its ``activation_fn`` a known name."""
+    if not isinstance(value, dict):
+        raise ValueError(f"{where} must be a mapping, got {value!r}")
+    arch = value.get("net_arch", [])
+
+    def widths(layers: Any) -> bool:
+        return isinstance(layers, list) and all(
+            isinstance(w, int) and not isinstance(w, bool) and w > 0 for w in layers
+        )
+
+    nets = arch if isinstance(arch, dict) else {"": arch}
+    if set(nets) - {"", "pi", "vf", "qf"} or not all(widths(v) for v in nets.values()):
+        raise ValueError(
+            f"{where}.net_arch must be a list of layer widths (ints > 0) or a mapping of such "
+            f"lists for pi, vf, qf; got {arch!r}"
+        )
+    if isinstance(value.get("activation_fn", "tanh"), str):
+        _activation(value.get("activation_fn", "tanh"), where)
 
 
 def _float_or_none(text: str) -> float | None:
@@ -324,24 +359,35 @@ def resolve_hyperparams(path: Path, env_id: str, algo: str) -> dict[str, Any]:
             resolved[key] = {**resolved[key], **value}
         else:
             resolved[key] = value
+    return check_hyperparams(path, resolved, algo)
+
+
+def check_hyperparams(where: Path | str, hp: dict[str, Any], algo: str) -> dict[str, Any]:
+    """``hp`` (a preset's resolved block, or a saved run's ``hyperparams``) checked for ``algo``
+    (every key known, each value's type and range), with the project's defaults filled in.
+
+    Raises:
+        ValueError: one line naming ``where`` and the key.
+    """
+    resolved = dict(hp)
     defaults = algo_defaults(algo)
     unknown = sorted(set(resolved) - EXTRA_KEYS - set(defaults))
     if unknown:
-        raise ValueError(f"{path}: unknown hyperparameter key(s) {unknown} for {algo}")
+        raise ValueError(f"{where}: unknown hyperparameter key(s) {unknown} for {algo}")
     for key, value in resolved.items():
         if key in defaults:
-            _check_value(path, key, value, defaults[key])
+            _check_value(where, key, value, defaults[key])
     resolved.setdefault("policy", "MlpPolicy")
     resolved.setdefault("normalize", False)
     resolved.setdefault("env_kwargs", {})
     resolved.setdefault("eval_freq", 10_000)
     resolved.setdefault("eval_episodes", 5)
     resolved.setdefault("checkpoint_freq", 10_000)
-    _check_extras(path, resolved, algo)
+    _check_extras(where, resolved, algo)
     return resolved
 
 
-def _check_extras(path: Path, hp: dict[str, Any], algo: str) -> None:
+def _check_extras(path: Path | str, hp: dict[str, Any], algo: str) -> None:
     """The project's own preset keys (see ``agents/hyperparams/ppo.yml``)."""
     if not isinstance(hp["policy"], str):
         raise ValueError(f"{path}: policy must be a policy name, got {hp['policy']!r}")
@@ -368,6 +414,16 @@ def _check_extras(path: Path, hp: dict[str, Any], algo: str) -> None:
         raise ValueError(f"{path}: normalize must be a bool or a mapping, got {normalize!r}")
     if not isinstance(hp["env_kwargs"], dict):
         raise ValueError(f"{path}: env_kwargs must be a mapping, got {hp['env_kwargs']!r}")
+    penalty = hp.get("rejection_penalty", 0.0)
+    if not _is_number(penalty) or not 0 <= penalty < float("inf"):
+        raise ValueError(f"{path}: rejection_penalty must be a number >= 0, got {penalty!r}")
+    _check_wrappers(path, hp, algo)
+    _check_offline_blocks(path, hp, algo)
+    _check_pretrain(path, hp)
+
+
+def _check_wrappers(path: Path | str, hp: dict[str, Any], algo: str) -> None:
+    """``residual`` and ``discrete``, and which algorithms they go with."""
     residual = hp.get("residual")
     if residual is not None and residual is not False:
         if not isinstance(residual, dict) or set(residual) - {"base", "scale"}:
@@ -390,6 +446,15 @@ def _check_extras(path: Path, hp: dict[str, Any], algo: str) -> None:
         raise ValueError(f"{path}: {algo} needs a 'discrete' block with a 'base' designator")
     if algo not in ("maskable_ppo", *OFFLINE_ALGOS) and discrete:
         raise ValueError(f"{path}: 'discrete' needs --algo maskable_ppo (the mask), not {algo}")
+    if algo == "safety_critic" and discrete.get("include_none", True) is not True:
+        raise ValueError(
+            f"{path}: safety_critic needs discrete.include_none: true (NONE is its recovery "
+            f"action), got {discrete['include_none']!r}"
+        )
+
+
+def _check_offline_blocks(path: Path | str, hp: dict[str, Any], algo: str) -> None:
+    """``collect`` and ``fit``: blocks of the offline algorithms only."""
     for block, known in (("collect", COLLECT_KEYS), ("fit", FIT_KEYS)):
         value = hp.get(block)
         if value is None:
@@ -401,34 +466,36 @@ def _check_extras(path: Path, hp: dict[str, Any], algo: str) -> None:
         for key, v in value.items():
             if not _is_number(v) or not v > 0:
                 raise ValueError(f"{path}: {block}.{key} must be a number > 0, got {v!r}")
-    penalty = hp.get("rejection_penalty", 0.0)
-    if not _is_number(penalty) or not 0 <= penalty < float("inf"):
-        raise ValueError(f"{path}: rejection_penalty must be a number >= 0, got {penalty!r}")
+
+
+def _check_pretrain(path: Path | str, hp: dict[str, Any]) -> None:
+    """The imitation warm start block (see :func:`_pretrain`)."""
     pretrain = hp.get("pretrain")
-    if pretrain is not None and pretrain is not False:
-        if not isinstance(pretrain, dict) or set(pretrain) - PRETRAIN_KEYS:
-            raise ValueError(
-                f"{path}: pretrain must be false or a mapping with keys {sorted(PRETRAIN_KEYS)}"
-            )
-        if residual:
-            raise ValueError(f"{path}: pretrain clones a designator; a residual starts as one")
-        if pretrain.get("method", "bc") not in ("bc", "dagger"):
-            raise ValueError(
-                f"{path}: pretrain.method must be bc or dagger, got {pretrain['method']!r}"
-            )
-        for key in ("episodes", "iterations", "epochs", "batch_size"):
-            value = pretrain.get(key, 1)
-            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-                raise ValueError(f"{path}: pretrain.{key} must be an int > 0, got {value!r}")
-        decay = pretrain.get("beta_decay", 0.5)
-        if not _is_number(decay) or not 0.0 <= decay <= 1.0:
-            raise ValueError(f"{path}: pretrain.beta_decay must be in [0, 1], got {decay!r}")
-        _check_demonstrator(path, pretrain)
-        rounds = pretrain.get("iterations", 1) if pretrain.get("method") == "dagger" else 1
-        if rounds * pretrain.get("episodes", 50) > 1000:
-            raise ValueError(
-                f"{path}: pretrain plays iterations x episodes <= 1000 episodes (its seed block)"
-            )
+    if pretrain is None or pretrain is False:
+        return
+    if not isinstance(pretrain, dict) or set(pretrain) - PRETRAIN_KEYS:
+        raise ValueError(
+            f"{path}: pretrain must be false or a mapping with keys {sorted(PRETRAIN_KEYS)}"
+        )
+    if hp.get("residual"):
+        raise ValueError(f"{path}: pretrain clones a designator; a residual starts as one")
+    if pretrain.get("method", "bc") not in ("bc", "dagger"):
+        raise ValueError(
+            f"{path}: pretrain.method must be bc or dagger, got {pretrain['method']!r}"
+        )
+    for key in ("episodes", "iterations", "epochs", "batch_size"):
+        value = pretrain.get(key, 1)
+        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+            raise ValueError(f"{path}: pretrain.{key} must be an int > 0, got {value!r}")
+    decay = pretrain.get("beta_decay", 0.5)
+    if not _is_number(decay) or not 0.0 <= decay <= 1.0:
+        raise ValueError(f"{path}: pretrain.beta_decay must be in [0, 1], got {decay!r}")
+    _check_demonstrator(path, pretrain)
+    rounds = pretrain.get("iterations", 1) if pretrain.get("method") == "dagger" else 1
+    if rounds * pretrain.get("episodes", 50) > 1000:
+        raise ValueError(
+            f"{path}: pretrain plays iterations x episodes <= 1000 episodes (its seed block)"
+        )
 
 
 def _wrapper(hp: dict[str, Any]) -> dict[str, Any]:
@@ -443,7 +510,7 @@ def _wrapper(hp: dict[str, Any]) -> dict[str, Any]:
     return {"wrapper_class": TrainingWrapper(residual, penalty, discrete)}
 
 
-def _activation(name: str) -> Any:
+def _activation(name: str, where: str = "policy_kwargs") -> Any:
     from torch import nn
 
     table: dict[str, Any] = {
@@ -455,7 +522,9 @@ def _activation(name: str) -> Any:
     try:
         return table[name]
     except KeyError:
-        raise ValueError(f"unknown activation_fn {name!r}; known: {sorted(table)}") from None
+        raise ValueError(
+            f"{where}: unknown activation_fn {name!r}; known: {sorted(table)}"
+        ) from None
 
 
 def _schedule(value: Any, name: str) -> Any:
@@ -494,9 +563,9 @@ def _vecnormalize_kwargs(hp: dict[str, Any]) -> dict[str, Any] | None:
     return kwargs
 
 
-def check_env_kwargs(env_id: str, hp: dict[str, Any]) -> None:
-    """Build one env (and its training wrappers) in this process, so that a bad ``env_kwargs``
-    key is a one-line error here instead of a dead subprocess worker."""
+def _probe_env(env_id: str, hp: dict[str, Any]) -> Any:
+    """One env with the run's training wrappers, built in this process (``ValueError`` naming a
+    bad ``env_kwargs`` key or wrapper setting)."""
     import gymnasium as gym
 
     try:
@@ -505,12 +574,16 @@ def check_env_kwargs(env_id: str, hp: dict[str, Any]) -> None:
         raise ValueError(f"env_kwargs rejected by {env_id}: {exc}") from None
     try:
         wrapper = _wrapper(hp).get("wrapper_class")
-        if wrapper is not None:
-            env = wrapper(env)
+        return wrapper(env) if wrapper is not None else env
     except (ValueError, TypeError) as exc:
-        raise ValueError(f"training wrappers rejected: {exc}") from None
-    finally:
         env.close()
+        raise ValueError(f"training wrappers rejected: {exc}") from None
+
+
+def check_env_kwargs(env_id: str, hp: dict[str, Any]) -> None:
+    """Build one env (and its training wrappers) in this process, so that a bad ``env_kwargs``
+    key is a one-line error here instead of a dead subprocess worker."""
+    _probe_env(env_id, hp).close()
 
 
 def resolve_vec_env(env_id: str, hp: dict[str, Any], vec_env: str) -> str:
@@ -572,191 +645,119 @@ def make_envs(env_id: str, n_envs: int, seed: int, hp: dict[str, Any], vec_env: 
     return VecNormalize(venv, **vn) if vn is not None else venv
 
 
-def checkpoint_dir(out: Path, steps: int) -> Path:
-    """``OUT/checkpoints/step_<N>``: the bundle of the weights trained on exactly N steps."""
-    return out / "checkpoints" / f"step_{steps:010d}"
+def _off_policy(algo: str) -> bool:
+    """Whether ``algo`` learns from a replay buffer (saved with its checkpoints)."""
+    if algo in OFFLINE_ALGOS:
+        return False
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+    from agents.learned import algorithm_class
+
+    return issubclass(algorithm_class(algo), OffPolicyAlgorithm)
 
 
-def checkpoints(out: Path) -> list[tuple[int, Path]]:
-    """Checkpoint bundles of a run, newest first (temporary folders of a save are ignored)."""
-    found = []
-    for p in (out / "checkpoints").glob("step_*"):
-        tail = p.name[len("step_") :]
-        if p.is_dir() and tail.isdigit():
-            found.append((int(tail), p))
-    return sorted(found, reverse=True)
+def _eval_env(args: TrainArgs, hp: dict[str, Any], normalized: bool) -> Any:
+    """The EvalCallback's env, built like the training env (so that SB3's statistics sync walks
+    the same wrappers); its VecNormalize statistics are copied from training before each
+    evaluation (SB3's sync), never updated by it."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
 
+    eval_seed = EVAL_CALLBACK_SEED_BASE + int(args.seed or 0) * 10**3
+    if resolve_vec_env(args.env, hp, args.vec_env) == "native":
+        from agents.vec_env import make_native_vec_env
 
-def latest_good_checkpoint(out: Path) -> tuple[int, Path] | None:
-    """The newest intact bundle of a run to resume from: the final one (``OUT/``) or a
-    checkpoint; a corrupt one is skipped with a warning naming it."""
-    from agents.bundle import read_bundle
-
-    candidates = checkpoints(out)
-    try:
-        final = read_bundle(out)
-        candidates.append((int(final.manifest["num_timesteps"]), out))
-    except ValueError:
-        pass  # no final bundle yet (or an interrupted one): the checkpoints decide
-    for steps, path in sorted(candidates, key=lambda c: c[0], reverse=True):
-        try:
-            read_bundle(path)
-        except ValueError as exc:
-            print(f"warning: skipping checkpoint {path} ({exc})", file=sys.stderr)
-            continue
-        return steps, path
-    return None
+        env = make_native_vec_env(
+            args.env,
+            1,
+            eval_seed,
+            dict(hp["env_kwargs"]),
+            residual=hp.get("residual") or None,
+            rejection_penalty=float(hp.get("rejection_penalty") or 0.0),
+        )
+    else:
+        env = make_vec_env(
+            args.env, n_envs=1, seed=eval_seed, env_kwargs=dict(hp["env_kwargs"]), **_wrapper(hp)
+        )
+    return VecNormalize(env, training=False, norm_reward=False) if normalized else env
 
 
 def _callbacks(
     args: TrainArgs,
     hp: dict[str, Any],
-    out: Path,
-    n_envs: int,
     train_env: Any,
     manifest: dict[str, Any],
+    resumed_from: int | None,
 ) -> list[Any]:
-    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
-    from stable_baselines3.common.env_util import make_vec_env
+    """Checkpoints, and (``eval_freq > 0``) the EvalCallback with its ``best/`` bundle; on a
+    resume it continues the run's evaluation history (``agents.runs.restore_evaluations``)."""
+    from stable_baselines3.common.callbacks import EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.bundle import write_bundle, write_bundle_dir
-
+    out = Path(args.out)
     stats = train_env if isinstance(train_env, VecNormalize) else None
+    freq = int(hp["checkpoint_freq"])
+    checkpoint = runs.checkpoint_callback(out, freq, stats, manifest, _off_policy(str(args.algo)))
+    if int(hp["eval_freq"]) <= 0:
+        return [checkpoint]
+    eval_cls: Any = EvalCallback
+    if args.algo == "maskable_ppo":
+        from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback
 
-    class BundleCheckpoint(BaseCallback):
-        """Every ``freq`` steps, between rollouts (so the weights hold exactly
-        ``num_timesteps`` steps of training), saves a checkpoint bundle in one rename."""
-
-        def __init__(self, freq: int) -> None:
-            super().__init__()
-            self.freq = freq
-            self.last = 0
-
-        def _on_training_start(self) -> None:
-            self.last = self.num_timesteps
-
-        def _on_rollout_start(self) -> None:
-            if self.num_timesteps - self.last >= self.freq:
-                self.last = self.num_timesteps
-                write_bundle_dir(
-                    out / "checkpoints",
-                    checkpoint_dir(out, self.num_timesteps).name,
-                    self.model,
-                    stats,
-                    manifest,
-                )
-
-        def _on_step(self) -> bool:
-            return True
-
-    class SaveBestBundle(BaseCallback):
-        """On a new best evaluation: the best model as a bundle in ``OUT/best/``."""
-
-        def _on_step(self) -> bool:
-            write_bundle(out / "best", self.model, stats, manifest)
-            return True
-
-    callbacks: list[Any] = [BundleCheckpoint(int(hp["checkpoint_freq"]))]
-    if int(hp["eval_freq"]) > 0:
-        eval_seed = EVAL_CALLBACK_SEED_BASE + args.seed * 10**3
-        if resolve_vec_env(args.env, hp, args.vec_env) == "native":
-            # built like the training env, so that SB3's statistics sync walks the same wrappers
-            from agents.vec_env import make_native_vec_env
-
-            eval_env = make_native_vec_env(
-                args.env,
-                1,
-                eval_seed,
-                dict(hp["env_kwargs"]),
-                residual=hp.get("residual") or None,
-                rejection_penalty=float(hp.get("rejection_penalty") or 0.0),
-            )
-        else:
-            eval_env = make_vec_env(
-                args.env,
-                n_envs=1,
-                seed=eval_seed,
-                env_kwargs=dict(hp["env_kwargs"]),
-                **_wrapper(hp),
-            )
-        if stats is not None:
-            # statistics are copied from the training env before every evaluation (SB3 sync)
-            eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
-        eval_cls: Any = EvalCallback
-        if args.algo == "maskable_ppo":
-            from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback
-
-            eval_cls = MaskableEvalCallback
-        callbacks.append(
-            eval_cls(
-                eval_env,
-                n_eval_episodes=int(hp["eval_episodes"]),
-                eval_freq=max(int(hp["eval_freq"]) // n_envs, 1),
-                best_model_save_path=None,
-                log_path=str(out / "eval"),
-                deterministic=True,
-                callback_on_new_best=SaveBestBundle(),
-                verbose=0,
-            )
-        )
-    return callbacks
+        eval_cls = MaskableEvalCallback
+    evaluation = eval_cls(
+        _eval_env(args, hp, stats is not None),
+        n_eval_episodes=int(hp["eval_episodes"]),
+        eval_freq=max(int(hp["eval_freq"]) // int(hp["n_envs"]), 1),
+        best_model_save_path=None,
+        log_path=str(out / "eval"),
+        deterministic=True,
+        callback_on_new_best=runs.best_callback(out / "best", stats, manifest),
+        verbose=0,
+    )
+    if resumed_from is not None:
+        try:
+            runs.restore_evaluations(evaluation, out / "eval" / "evaluations.npz", resumed_from)
+        except ValueError:
+            evaluation.eval_env.close()
+            raise
+    return [checkpoint, evaluation]
 
 
 def _versions() -> dict[str, str]:
     return package_versions("gymnasium", "stable_baselines3", "torch")
 
 
-def _manifest(args: TrainArgs, hp: dict[str, Any], venv: Any) -> dict[str, Any]:
-    """The manifest fields of every bundle of this run (``agents.bundle``)."""
+def _manifest(args: TrainArgs, hp: dict[str, Any], spaces: Any) -> dict[str, Any]:
+    """The manifest fields of every bundle of this run (``agents.bundle``); ``spaces`` has the
+    policy's observation and action spaces (the training env, or the model)."""
     from agents.bundle import make_manifest
 
     return make_manifest(
-        algo=args.algo,
+        algo=str(args.algo),
         designator=args.name or Path(str(args.hyperparams)).stem,
         env_id=args.env,
         env_kwargs=hp["env_kwargs"],
         wrappers=hp,
-        policy_spaces=venv,
+        policy_spaces=spaces,
         seed=args.seed,
         versions=_versions(),
     )
 
 
-# -- main ---------------------------------------------------------------------------------------
+# -- validation ---------------------------------------------------------------------------------
 
 
-def prepare(args: TrainArgs) -> tuple[TrainArgs, dict[str, Any]]:
-    """Validate everything before any work: env id, preset, env kwargs, OUT; returns the run's
-    arguments (from OUT/config.yml on --resume) and resolved hyperparameters."""
+def prepare(args: TrainArgs) -> tuple[TrainArgs, dict[str, Any], Any]:
+    """Validate everything before any work: env id, preset (or the saved run), env kwargs, OUT.
+
+    Returns the run's arguments (from OUT/config.yml on --resume), its resolved hyperparameters
+    and, on --resume, the checkpoint bundle to continue from (else None).
+    """
     check_env_id(args.env)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} is a file, not a directory")
     if args.resume:
-        config = load_run_config(out, "train.py")
-        saved = config["args"]
-        if saved["env"] != args.env:
-            raise ValueError(f"--resume: {out} was trained on {saved['env']!r}, not {args.env!r}")
-        run_args = dataclasses.replace(
-            TrainArgs(**{k: v for k, v in saved.items() if k in TrainArgs.__dataclass_fields__}),
-            out=args.out,  # the folder may have been moved since
-            resume=True,
-            overwrite=False,
-            progress_bar=args.progress_bar,
-            verbose=args.verbose,
-            timesteps=args.timesteps,
-        )
-        hp = dict(config["hyperparams"])
-        done = _finished_steps(out)
-        target = args.timesteps if args.timesteps is not None else int(hp["n_timesteps"])
-        if done is not None and target <= done:
-            raise ValueError(
-                f"--resume: {out} has finished ({done} steps); pass --timesteps > {done} to go on"
-            )
-        hp["n_timesteps"] = target
-        return run_args, hp
-    hp = resolve_hyperparams(preset_path(str(args.hyperparams)), args.env, args.algo)
+        return _prepare_resume(args, Path(args.out))
+    hp = resolve_hyperparams(preset_path(str(args.hyperparams)), args.env, str(args.algo))
     overrides: dict[str, Any] = {
         "n_timesteps": args.timesteps,
         "n_envs": args.n_envs,
@@ -765,131 +766,234 @@ def prepare(args: TrainArgs) -> tuple[TrainArgs, dict[str, Any]]:
         "eval_freq": args.eval_freq,
     }
     hp.update({k: v for k, v in overrides.items() if v is not None})
+    _check_run(args, hp, "preset or CLI")
+    runs.check_out_folder(Path(args.out), args.overwrite)
+    return args, hp, None
+
+
+def _check_run(args: TrainArgs, hp: dict[str, Any], source: str) -> None:
+    """Step and env counts, the env kwargs and wrappers (one env is built), the vectorisation."""
     for key in ("n_timesteps", "n_envs"):
         least = 0 if key == "n_timesteps" and hp.get("pretrain") else 1  # (imitation only)
-        if not isinstance(hp.get(key), int) or hp[key] < least:
-            raise ValueError(
-                f"{key} must be an int >= {least} (preset or CLI), got {hp.get(key)!r}"
-            )
+        value = hp.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise ValueError(f"{key} must be an int >= {least} ({source}), got {value!r}")
     check_env_kwargs(args.env, hp)
     resolve_vec_env(args.env, hp, args.vec_env)  # an impossible --vec-env native fails here
-    check_out_folder(out, args.overwrite, "train.py")
-    return args, hp
 
 
-def _finished_steps(out: Path) -> int | None:
-    """Steps of a finished run (its summary.json), or None."""
-    summary = out / "summary.json"
-    if not summary.is_file():
-        return None
+def _prepare_resume(args: TrainArgs, out: Path) -> tuple[TrainArgs, dict[str, Any], Any]:
+    """``--resume``: the saved run's arguments and hyperparameters, checked as strictly as a
+    fresh run's and against its newest intact checkpoint; the step target."""
+    runs.check_writable(out)
+    config = runs.read_config(out)
+    where = str(out / runs.CONFIG)
+    saved = runs.dataclass_from_mapping(TrainArgs, config["args"], f"{where}: args")
+    if saved.env != args.env:
+        raise ValueError(f"--resume: {out} was trained on {saved.env!r}, not {args.env!r}")
+    if saved.algo in OFFLINE_ALGOS:
+        raise ValueError(f"--resume: a {saved.algo} run is not resumable; train it again")
+    hp = dict(config["hyperparams"])
+    _check_resume_flags(args, saved, hp, out)
+    latest = runs.latest_good_checkpoint(out, _off_policy)
+    if latest is None:
+        raise ValueError(f"--resume: no intact checkpoint in {out / 'checkpoints'}")
+    steps, checkpoint = latest
+    runs.check_manifest_matches({"algo": saved.algo}, checkpoint, where, ("algo",))
+    hp = check_hyperparams(where, hp, str(saved.algo))
+    _check_run(saved, hp, where)
+    probe = _probe_env(saved.env, hp)
     try:
-        return int(json.loads(summary.read_text())["num_timesteps"])
-    except (ValueError, KeyError, TypeError):
-        return None
+        expected = {**_manifest(saved, hp, probe), "normalize": hp["normalize"] is not False}
+    finally:
+        probe.close()
+    fields = ("designator", "env_id", "env_kwargs", "wrappers", "normalize", "seed")
+    runs.check_manifest_matches(expected, checkpoint, where, (*fields, *SPACES))
+    target = runs.resume_target(out, args.timesteps or int(hp["n_timesteps"]), steps)
+    run_args = dataclasses.replace(
+        saved, out=args.out, resume=True, overwrite=False, timesteps=target,
+        threads=args.threads, progress_bar=args.progress_bar, verbose=args.verbose,
+    )  # fmt: skip
+    return run_args, {**hp, "n_timesteps": target}, checkpoint
 
 
-def clear_run(out: Path) -> None:
-    """Delete every file an earlier run wrote into ``out`` (:data:`RUN_FILES`, :data:`RUN_DIRS`)."""
-    for name in RUN_FILES:
-        (out / name).unlink(missing_ok=True)
-    for name in RUN_DIRS:
-        if (out / name).exists():
-            shutil.rmtree(out / name)
+def _check_resume_flags(args: TrainArgs, saved: TrainArgs, hp: dict[str, Any], out: Path) -> None:
+    """Refuse :data:`RESUME_KEEPS` flags given with ``--resume`` that differ from the run's."""
+    have = {
+        "algo": saved.algo,
+        "hyperparams": saved.hyperparams,
+        "seed": saved.seed,
+        "name": saved.name or Path(str(saved.hyperparams)).stem,
+        "vec_env": saved.vec_env,
+        "n_envs": hp.get("n_envs"),
+        "normalize": hp.get("normalize") not in (False, None),
+        "checkpoint_freq": hp.get("checkpoint_freq"),
+        "eval_freq": hp.get("eval_freq"),
+    }
+    unset = {f.name: f.default for f in dataclasses.fields(TrainArgs)}
+    given = {k: getattr(args, k) for k in RESUME_KEEPS if getattr(args, k) != unset[k]}
+    runs.check_kept_settings(given, have, out)
+
+
+# -- training -----------------------------------------------------------------------------------
 
 
 def train(args: TrainArgs) -> dict[str, Any]:
-    """Run one training job; returns the summary written to ``OUT/summary.json``."""
+    """Run one training job; returns the summary written to ``OUT/summary.json``.
+
+    Everything is checked first (:func:`prepare`, then the model is built), then the run folder
+    is locked and checked again under the lock (``agents.runs.fresh_run``), and only then is
+    anything deleted (``--overwrite``) or written.
+    """
     import torch
 
-    from agents.bundle import write_bundle
+    torch.set_num_threads(args.threads)
+    if args.resume:
+        return _train_resumed(args)
+    args, hp, _ = prepare(args)
+    if args.algo in OFFLINE_ALGOS:
+        return _train_offline(args, hp)
+    out = Path(args.out)
+    venv = make_envs(args.env, int(hp["n_envs"]), int(args.seed or 0), hp, args.vec_env)
+    try:
+        model = _new_model(args, hp, venv)
+        with runs.fresh_run(out, args.overwrite, dataclasses.asdict(args), hp, _versions()):
+            pretrain_s = 0.0
+            if hp.get("pretrain"):
+                t_pretrain = time.perf_counter()
+                _pretrain(model, args, hp, out)
+                pretrain_s = time.perf_counter() - t_pretrain
+            return _learn(args, hp, model, venv, pretrain_s)
+    finally:
+        venv.close()
+
+
+def _train_resumed(args: TrainArgs) -> dict[str, Any]:
+    """``--resume``: under the run's lock, the checks of :func:`prepare`, then training on from
+    the newest intact checkpoint."""
+    out = Path(args.out)
+    runs.check_writable(out)
+    runs.read_config(out)  # a folder that holds no train.py run gets no lock file
+    with runs.run_lock(out):
+        args, hp, checkpoint = prepare(args)
+        venv = make_envs(args.env, int(hp["n_envs"]), int(args.seed or 0), hp, args.vec_env)
+        try:
+            model, venv = _load_model(args, hp, venv, checkpoint)
+            return _learn(args, hp, model, venv, 0.0)
+        finally:
+            venv.close()
+
+
+def _new_model(args: TrainArgs, hp: dict[str, Any], venv: Any) -> Any:
+    """The algorithm built on the training env: its constructor's checks run before anything in
+    OUT is touched."""
     from agents.learned import algorithm_class
 
-    args, hp = prepare(args)
+    cls = algorithm_class(str(args.algo))
+    try:
+        return cls(
+            hp["policy"],
+            venv,
+            seed=args.seed,
+            device="cpu",
+            verbose=args.verbose,
+            tensorboard_log=str(Path(args.out) / "tb"),
+            **algo_kwargs(hp),
+        )
+    except (AssertionError, ValueError, TypeError, KeyError, RuntimeError) as exc:
+        raise ValueError(f"hyperparameters rejected by {cls.__name__}: {exc}") from None
+
+
+def _load_model(args: TrainArgs, hp: dict[str, Any], venv: Any, checkpoint: Any) -> tuple[Any, Any]:
+    """The checkpoint's model on the training env, with its statistics and (off-policy) replay
+    buffer; its settings must be the run's ``config.yml`` ones. Returns it and the env."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.learned import algorithm_class
+
     out = Path(args.out)
-    torch.set_num_threads(args.threads)
-    if args.algo in OFFLINE_ALGOS:
-        return _train_offline(args, hp, out)
+    where = str(out / runs.CONFIG)
+    if checkpoint.vecnormalize_path is not None:
+        venv = VecNormalize.load(str(checkpoint.vecnormalize_path), venv.venv)
+    try:  # SB3 refuses other spaces
+        model = algorithm_class(str(args.algo)).load(
+            checkpoint.model_path, env=venv, device="cpu", tensorboard_log=str(out / "tb")
+        )
+    except (ValueError, KeyError) as exc:
+        raise ValueError(
+            f"--resume: {where} does not match the checkpoint {checkpoint.directory} ({exc})"
+        ) from None
+    kwargs = algo_kwargs(hp)
+    settings = {k: hp[k] for k in algo_defaults(str(args.algo)) if k in hp}
+    if "policy_kwargs" in kwargs:
+        settings["policy_kwargs"] = kwargs["policy_kwargs"]
+    runs.check_model_settings(model, settings, where)
+    if _off_policy(str(args.algo)):
+        model.load_replay_buffer(checkpoint.directory / runs.REPLAY_BUFFER)
+    model.set_random_seed(int(args.seed or 0) + int(checkpoint.manifest["num_timesteps"]))
+    return model, venv
+
+
+def _learn(
+    args: TrainArgs, hp: dict[str, Any], model: Any, venv: Any, pretrain_s: float
+) -> dict[str, Any]:
+    """Train ``model`` to the run's step target, then write the final bundle (with the replay
+    buffer, off-policy) and ``summary.json``; on a resume the new target is recorded first."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    out = Path(args.out)
     total = int(hp["n_timesteps"])
-    n_envs = int(hp["n_envs"])
-    cls = algorithm_class(args.algo)
-
-    if args.overwrite:
-        clear_run(out)
-    out.mkdir(parents=True, exist_ok=True)
-    venv = make_envs(args.env, n_envs, args.seed, hp, args.vec_env)
-    resumed_from: int | None = None
-    pretrain_s = 0.0
-    if args.resume:
-        latest = latest_good_checkpoint(out)
-        if latest is None:
-            venv.close()
-            raise ValueError(f"--resume: no intact checkpoint in {out / 'checkpoints'}")
-        steps, path = latest
-        from stable_baselines3.common.vec_env import VecNormalize
-
-        from agents.bundle import read_bundle
-
-        bundle = read_bundle(path)
-        if bundle.vecnormalize_path is not None:
-            venv = VecNormalize.load(str(bundle.vecnormalize_path), venv.venv)
-        model = cls.load(bundle.model_path, env=venv, device="cpu", tensorboard_log=str(out / "tb"))
-        model.set_random_seed(args.seed + steps)
-        resumed_from = int(model.num_timesteps)
-        (out / "summary.json").unlink(missing_ok=True)
-    else:
-        try:
-            model = cls(
-                hp["policy"],
-                venv,
-                seed=args.seed,
-                device="cpu",
-                verbose=args.verbose,
-                tensorboard_log=str(out / "tb"),
-                **algo_kwargs(hp),
-            )
-        except (AssertionError, ValueError, TypeError, KeyError) as exc:
-            venv.close()
-            raise ValueError(f"hyperparameters rejected by {cls.__name__}: {exc}") from None
-        config = {"args": dataclasses.asdict(args), "hyperparams": hp, "versions": _versions()}
-        (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
-        if hp.get("pretrain"):
-            t_pretrain = time.perf_counter()
-            _pretrain(model, args, hp, out)
-            pretrain_s = time.perf_counter() - t_pretrain
+    resumed_from = int(model.num_timesteps) if args.resume else None
     manifest = _manifest(args, hp, venv)
+    callbacks = _callbacks(args, hp, venv, manifest, resumed_from)
+    if args.resume:
+        (out / "summary.json").unlink(missing_ok=True)
+        runs.set_target(out, total)
     remaining = max(total - model.num_timesteps, 0)
     start = time.perf_counter()
     if remaining > 0:
         model.learn(
             total_timesteps=remaining,
-            callback=_callbacks(args, hp, out, n_envs, venv, manifest),
+            callback=callbacks,
             reset_num_timesteps=not args.resume,
             progress_bar=args.progress_bar,
-            tb_log_name=args.algo,
+            tb_log_name=str(args.algo),
         )
     wall = time.perf_counter() - start
-    from stable_baselines3.common.vec_env import VecNormalize
+    stats = venv if isinstance(venv, VecNormalize) else None
+    runs.write_final(out, model, stats, manifest, _off_policy(str(args.algo)))
+    summary = _summary(args, manifest, model, resumed_from, wall, int(hp["n_envs"]))
+    summary["pretrain_wall_time_s"] = round(pretrain_s, 2)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
 
-    write_bundle(out, model, venv if isinstance(venv, VecNormalize) else None, manifest)
-    venv.close()
+
+def _summary(
+    args: TrainArgs,
+    manifest: dict[str, Any],
+    model: Any,
+    resumed_from: int | None,
+    wall: float,
+    n_envs: int,
+) -> dict[str, Any]:
     trained = int(model.num_timesteps) - (resumed_from or 0)
-    summary = {
+    return {
         "env_id": args.env,
         "algo": args.algo,
         "designator": manifest["designator"],
         "num_timesteps": int(model.num_timesteps),
         "resumed_from": resumed_from,
         "wall_time_s": round(wall, 2),
-        "pretrain_wall_time_s": round(pretrain_s, 2),
         "steps_per_s": round(trained / wall, 1) if wall > 0 else None,
         "n_envs": n_envs,
         "seed": args.seed,
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    return summary
 
 
-def _check_demonstrator(path: Path, pretrain: dict[str, Any]) -> None:
+# -- imitation warm start and offline algorithms -------------------------------------------
+
+
+def _check_demonstrator(path: Path | str, pretrain: dict[str, Any]) -> None:
     """``pretrain.demonstrator`` is a registered designator; ``demonstrator_kwargs`` its
     keyword arguments (for ``planner``/``oracle``: ``{params: {PlannerParams fields}}``)."""
     from agents import REGISTRY, PlannerParams
@@ -966,56 +1070,53 @@ def _pretrain(model: Any, args: TrainArgs, hp: dict[str, Any], out: Path) -> Non
     (out / "pretrain.json").write_text(json.dumps(record, default=float))
 
 
-def _train_offline(args: TrainArgs, hp: dict[str, Any], out: Path) -> dict[str, Any]:
+def _train_offline(args: TrainArgs, hp: dict[str, Any]) -> dict[str, Any]:
     """``--algo fitted_q`` / ``safety_critic``: data from episodes reset with seeds
     ``PRETRAIN_SEED_BASE + seed·10^3 + i`` until ``n_timesteps`` decisions, then a supervised fit
     (``agents.fitted_q`` / ``agents.safety_critic``); the bundle goes to ``OUT/`` and
-    ``OUT/best/`` alike (there is no model selection)."""
+    ``OUT/best/`` alike (there is no model selection). The model is built before OUT is
+    touched."""
     import gymnasium as gym
 
-    from agents.bundle import make_manifest, write_bundle
+    from agents.bundle import write_bundle
     from agents.learned import discrete_wrapper
 
-    if args.resume:
-        raise ValueError(f"--resume: a {args.algo} run is not resumable; train it again")
-    if args.overwrite:
-        clear_run(out)
-    out.mkdir(parents=True, exist_ok=True)
-    config = {"args": dataclasses.asdict(args), "hyperparams": hp, "versions": _versions()}
-    (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+    out = Path(args.out)
     env = gym.make(args.env, **dict(hp["env_kwargs"]))
-    grid = discrete_wrapper(env, **dict(hp["discrete"]))
-    start = time.perf_counter()
-    fit_model = _fit_fitted_q if args.algo == "fitted_q" else _fit_safety_critic
-    model, record = fit_model(args, hp, env, grid)
-    wall = time.perf_counter() - start
-    manifest = make_manifest(
-        algo=args.algo,
-        designator=args.name or Path(str(args.hyperparams)).stem,
-        env_id=args.env,
-        env_kwargs=hp["env_kwargs"],
-        wrappers=hp,
-        policy_spaces=model,
-        seed=args.seed,
-        versions=_versions(),
-    )
-    env.close()
-    write_bundle(out, model, None, manifest)
-    write_bundle(out / "best", model, None, manifest)
-    (out / "fit.json").write_text(json.dumps(record, default=float))
-    summary = {
-        "env_id": args.env,
-        "algo": args.algo,
-        "designator": manifest["designator"],
-        "num_timesteps": int(model.num_timesteps),
-        "resumed_from": None,
-        "wall_time_s": round(wall, 2),
-        "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None,
-        "n_envs": 1,
-        "seed": args.seed,
-    }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    return summary
+    try:
+        grid = discrete_wrapper(env, **dict(hp["discrete"]))
+        model = _offline_model(args, hp, env, grid)
+        with runs.fresh_run(out, args.overwrite, dataclasses.asdict(args), hp, _versions()):
+            start = time.perf_counter()
+            fit = _fit_fitted_q if args.algo == "fitted_q" else _fit_safety_critic
+            record = fit(args, hp, env, grid, model)
+            wall = time.perf_counter() - start
+            manifest = _manifest(args, hp, model)
+            write_bundle(out, model, None, manifest)
+            write_bundle(out / "best", model, None, manifest)
+            (out / "fit.json").write_text(json.dumps(record, default=float))
+            summary = _summary(args, manifest, model, None, wall, 1)
+            (out / "summary.json").write_text(json.dumps(summary, indent=2))
+            return summary
+    finally:
+        env.close()
+
+
+def _offline_model(args: TrainArgs, hp: dict[str, Any], env: Any, grid: Any) -> Any:
+    """The unfitted FittedQ / SafetyCritic on the env's observation and ``grid``'s actions."""
+    from agents.fitted_q import FittedQ
+    from agents.safety_critic import SafetyCritic
+
+    kwargs = _offline_kwargs(str(args.algo), hp)
+    n, base = int(grid.action_space.n), grid.base_index
+    try:
+        if args.algo == "fitted_q":
+            return FittedQ(env.observation_space, n, base, seed=args.seed, **kwargs)
+        return SafetyCritic(
+            env.observation_space, n, base, grid.none_index, seed=args.seed, **kwargs
+        )
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"hyperparameters rejected by {args.algo}: {exc}") from None
 
 
 def _offline_kwargs(algo: str, hp: dict[str, Any]) -> dict[str, Any]:
@@ -1035,11 +1136,11 @@ def _fit_settings(hp: dict[str, Any], epochs: int, weight_decay: float) -> dict[
     }
 
 
-def _fit_fitted_q(args: TrainArgs, hp: dict[str, Any], env: Any, grid: Any) -> tuple[Any, Any]:
+def _fit_fitted_q(args: TrainArgs, hp: dict[str, Any], env: Any, grid: Any, model: Any) -> Any:
     import numpy as np
 
     from agents.cli import PRETRAIN_SEED_BASE
-    from agents.fitted_q import FittedQ, QTargets, collect_q_targets, fit_q
+    from agents.fitted_q import QTargets, collect_q_targets, fit_q
 
     collect = dict(hp.get("collect") or {})
     parts, states, episode = [], 0, 0
@@ -1057,23 +1158,16 @@ def _fit_fitted_q(args: TrainArgs, hp: dict[str, Any], env: Any, grid: Any) -> t
     data = QTargets(
         np.concatenate([p.obs for p in parts]), np.concatenate([p.values for p in parts])
     )
-    model = FittedQ(
-        env.observation_space,
-        int(grid.action_space.n),
-        grid.base_index,
-        seed=args.seed,
-        **_offline_kwargs("fitted_q", hp),
-    )
     history = fit_q(model, data, seed=args.seed, **_fit_settings(hp, 60, 1e-5))
-    return model, {"episodes": episode, **history}
+    return {"episodes": episode, **history}
 
 
-def _fit_safety_critic(args: TrainArgs, hp: dict[str, Any], env: Any, grid: Any) -> tuple[Any, Any]:
+def _fit_safety_critic(args: TrainArgs, hp: dict[str, Any], env: Any, grid: Any, model: Any) -> Any:
     import numpy as np
 
     from agents import make_designator
     from agents.cli import PRETRAIN_SEED_BASE
-    from agents.safety_critic import RiskLabels, SafetyCritic, collect_risk_labels, fit_risk
+    from agents.safety_critic import RiskLabels, collect_risk_labels, fit_risk
 
     collect = dict(hp.get("collect") or {})
     base = make_designator(str(hp["discrete"]["base"]), env)
@@ -1089,18 +1183,8 @@ def _fit_safety_critic(args: TrainArgs, hp: dict[str, Any], env: Any, grid: Any)
     data = RiskLabels(
         np.concatenate([p.obs for p in parts]), np.concatenate([p.labels for p in parts])
     )
-    if grid.none_index is None:
-        raise ValueError("safety_critic needs discrete.include_none: true (its recovery action)")
-    model = SafetyCritic(
-        env.observation_space,
-        int(grid.action_space.n),
-        grid.base_index,
-        grid.none_index,
-        seed=args.seed,
-        **_offline_kwargs("safety_critic", hp),
-    )
     history = fit_risk(model, data, seed=args.seed, **_fit_settings(hp, 25, 1e-4))
-    return model, {"episodes": episode, "positives": int(data.labels.sum()), **history}
+    return {"episodes": episode, "positives": int(data.labels.sum()), **history}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
