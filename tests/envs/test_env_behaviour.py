@@ -300,6 +300,7 @@ def test_voluntary_stop_action_stops_without_penalty(make_env: Any, feasible: An
     _, _, _, _, info = env.step(np.array([0.5, 0.5, 1.0], dtype=np.float32))
     assert info["voluntary_stop"] and not info["restriction_failed"]
     assert info["rewards"]["rejection"] == 0.0 and info["cost"] == 0.0
+    assert info["costs"] == {"contact": 0.0, "rejection": 0.0, "stop": 1.0}
     assert info["state"] == "STOP" and info["stopped"]
     np.testing.assert_allclose(env.robot_position, stop_point, atol=1e-9)
 

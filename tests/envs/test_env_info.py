@@ -79,6 +79,7 @@ def test_reset_info_values_are_neutral() -> None:
     assert info["violation_mask"].dtype == np.bool_ and not info["violation_mask"].any()
     assert info["collision_with"] == ""
     assert info["cost"] == 0.0 and info["rewards"] == dict.fromkeys(REWARD_TERMS, 0.0)
+    assert info["costs"] == {"contact": 0.0, "rejection": 0.0, "stop": 0.0}
     assert info["leader_visible"]
     d = float(np.hypot(*(raw.world.leader.position - raw.robot_position)))
     assert info["distance_to_leader"] == pytest.approx(d)

@@ -36,6 +36,11 @@ def test_any_action_sequence_keeps_the_invariants(
         assert np.isclose(reward, sum(info["rewards"].values()))
         assert info["accepted"] == predicted.ok
         assert info["cost"] == (1.0 if info["restriction_failed"] or info["collision"] else 0.0)
+        assert info["costs"] == {
+            "contact": float(info["collision"]),
+            "rejection": float(info["restriction_failed"]),
+            "stop": float(info["voluntary_stop"]),
+        }
         assert (reward >= 0.0) or term
         seg = ext.current_segment
         if info["accepted"]:

@@ -388,7 +388,11 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     rejected (``info["restriction_failed"]``: a restriction or the collision sweep failed) or
     the robot touched something (``info["collision"]``), else 0.0; a voluntary stop and coasting
     cost nothing, and ``reset`` gives 0.0. It does not enter the reward (which keeps its own
-    rejection and collision terms). :class:`~trajext_gym.envs.wrappers.SafetyGymnasiumAPI`
+    rejection and collision terms). ``info["costs"]`` splits it by kind, so that a constrained
+    learner can price one alone (e.g. contact, the cost that matters; a rejection is also the
+    2-D action's only way to brake): ``contact`` (``info["collision"]``), ``rejection``
+    (``info["restriction_failed"]``) and ``stop`` (a voluntary stop of ``stop_action``), each
+    1.0 or 0.0. :class:`~trajext_gym.envs.wrappers.SafetyGymnasiumAPI`
     returns it as Safety-Gymnasium's ``(obs, reward, cost, terminated, truncated, info)``.
 
     ## Starting State
@@ -413,7 +417,8 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     candidate exists; the action is ignored without penalty), ``stopped`` (standing at the end
     of the step), ``state`` ("EXECUTE" or "STOP"), ``collision`` (bool), ``collision_with`` ("" or "leader"/"box"/"wall"/"circle"/
     "arena"), ``leader_lost``, ``leader_visible``, ``distance_to_leader`` [m],
-    ``distance_error`` [m], ``cost`` (1.0 on a rejection or collision, else 0.0), ``rewards``
+    ``distance_error`` [m], ``cost`` (1.0 on a rejection or collision, else 0.0), ``costs``
+    (the same split by kind, see "Cost"), ``rewards``
     (dict), ``waypoint`` (world frame [m]), ``t`` [s], ``is_success``. ``reset`` returns the
     same keys with neutral values (nothing designated, no reward, the distance at the start),
     as dataset recorders such as Minari's ``DataCollector`` expect. The same facts, as one
@@ -436,6 +441,12 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     the observation): :attr:`world`, :attr:`extender` (its ``trajectory`` is the driven path),
     :attr:`robot_position`, :attr:`heading`, :attr:`anchor`, :attr:`last_step`, :attr:`config`,
     :attr:`codec`.
+
+    Determinism: the same seed and actions give the same episode bit for bit, in one process or
+    many, with or without the JIT, and on any Linux x86-64 machine whatever its BLAS kernel or
+    numpy's CPU dispatch (no BLAS call and no CPU-dispatched numpy ufunc is on the step's path;
+    the extension maps are exact rationals rounded once); tested with numpy 1.26-2.4 and
+    numba 0.68, and :class:`trajext_gym._platform.PortabilityWarning` names what breaks it.
 
     Snapshots (for planning and research, not for training): :meth:`get_state` returns an
     :class:`EnvState`, a pickle-able opaque object, and :meth:`set_state` restores it, into this
@@ -1085,6 +1096,11 @@ class LeaderFollowEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             "distance_to_leader": last.distance_to_leader,
             "distance_error": error,
             "cost": 1.0 if (last.rejected or collision) else 0.0,
+            "costs": {
+                "contact": 1.0 if collision else 0.0,
+                "rejection": 1.0 if last.rejected else 0.0,
+                "stop": 1.0 if last.voluntary_stop else 0.0,
+            },
             "rewards": dict(last.rewards),
             "waypoint": last.waypoint.copy(),
             "is_success": not (collision or last.leader_lost)
