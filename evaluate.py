@@ -18,7 +18,9 @@ the mean for each: Student-t, Wilson score for the three rates):
 * ``return`` — sum of rewards; ``success`` — ``is_success`` in the final ``info``;
 * ``collision`` — any step with ``info["collision"]``; ``lost`` — the episode ended with
   ``info["leader_lost"]``;
-* ``restriction_failures`` — steps with ``info["restriction_failed"]`` (rejected waypoints);
+* ``restriction_failures`` — steps with ``info["restriction_failed"]`` (rejected waypoints),
+  except deliberate brakes; ``brakes`` — rejections the designator asked for on purpose
+  (``designator.last_brake``, e.g. a grid policy's BRAKE index);
 * ``stops`` — number of times the robot came to rest (rising edges of ``info["stopped"]``);
 * ``distance_error`` — mean over steps of ``|info["distance_to_leader"] - follow_distance|`` [m];
 * ``decision_ms`` — mean wall-clock time of one designator call [ms] (not repeatable).
@@ -84,6 +86,7 @@ PER_EPISODE = (
     "collision",
     "lost",
     "restriction_failures",
+    "brakes",
     "stops",
     "distance_error",
     "decision_ms",
@@ -96,6 +99,7 @@ METRIC_OF = {
     "collision": "collision_rate",
     "lost": "lost_rate",
     "restriction_failures": "restriction_failures_per_episode",
+    "brakes": "brakes_per_episode",
     "stops": "stops_per_episode",
     "distance_error": "mean_distance_error",
     "decision_ms": "mean_decision_ms",
@@ -213,7 +217,7 @@ def wilson_ci95(successes: float, n: int) -> tuple[float, float]:
 RATES = frozenset({"success", "collision", "lost"})
 """Per-episode indicators: their CI is Wilson's; other non-negative counts clip the CI at 0."""
 NON_NEGATIVE = frozenset(
-    {"length", "restriction_failures", "stops", "distance_error", "decision_ms"}
+    {"length", "restriction_failures", "brakes", "stops", "distance_error", "decision_ms"}
 )
 
 
@@ -271,7 +275,7 @@ def run_episode(
     designator.reset(seed=seed)
     if trace is not None:
         plots.start_trace(env, trace)
-    total, steps, failures, stops, collision = 0.0, 0, 0, 0, False
+    total, steps, failures, brakes, stops, collision = 0.0, 0, 0, 0, 0, False
     err_sum, decision_s, was_stopped, success, lost = 0.0, 0.0, False, False, False
     while True:
         t0 = time.perf_counter()
@@ -280,7 +284,10 @@ def run_episode(
         obs, reward, terminated, truncated, info = env.step(action)
         total += float(reward)
         steps += 1
-        failures += int(bool(info["restriction_failed"]))
+        if info["restriction_failed"]:  # a deliberate brake (a designated rejection) apart
+            braked = bool(getattr(designator, "last_brake", False))
+            brakes += int(braked)
+            failures += int(not braked)
         stopped = bool(info["stopped"])
         stops += int(stopped and not was_stopped)
         was_stopped = stopped
@@ -303,6 +310,7 @@ def run_episode(
         "collision": float(collision),
         "lost": float(lost),
         "restriction_failures": float(failures),
+        "brakes": float(brakes),
         "stops": float(stops),
         "distance_error": err_sum / steps,
         "decision_ms": 1e3 * decision_s / steps,
@@ -421,6 +429,7 @@ def print_table(result: dict[str, Any]) -> None:
         "collision",
         "lost",
         "rejections/ep",
+        "brakes/ep",
         "stops/ep",
         "dist. err [m]",
         "ms/decision",
@@ -459,6 +468,7 @@ def _cells(label: str, m: dict[str, Any]) -> list[str]:
                 "collision_rate",
                 "lost_rate",
                 "restriction_failures_per_episode",
+                "brakes_per_episode",
                 "stops_per_episode",
                 "mean_distance_error",
                 "mean_decision_ms",

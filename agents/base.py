@@ -70,6 +70,10 @@ class BaseDesignator:
 
     name: str = "base"
     uses_env: bool = False
+    #: True when the last action was a deliberate brake: a waypoint designated to be rejected
+    #: (Algorithm 1's STOP), such as a grid policy's BRAKE index; ``evaluate.py`` counts those
+    #: rejections apart (``brakes_per_episode``)
+    last_brake: bool = False
 
     def __init__(self, action_space: gym.spaces.Space[Any]) -> None:
         if not isinstance(action_space, gym.spaces.Box) or len(action_space.shape) != 1:

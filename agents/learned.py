@@ -332,7 +332,9 @@ class SB3Designator(BaseDesignator):
             index, _ = self.model.predict(
                 x, deterministic=self.deterministic, action_masks=masks[None, :]
             )
-            return self.grid.action_for(int(np.asarray(index).reshape(-1)[0]), masks)
+            i = int(np.asarray(index).reshape(-1)[0])
+            self.last_brake = i == self.grid.brake_index
+            return self.grid.action_for(i, masks)
         action, _ = self.model.predict(x, deterministic=self.deterministic)
         a = np.asarray(action, dtype=np.float32).reshape(self.action_space.shape)
         if self.residual_base is not None:

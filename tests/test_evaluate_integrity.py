@@ -378,3 +378,46 @@ def test_t_interval_is_unchanged_by_scipy(n: int) -> None:
     assert lo == pytest.approx(OLD_CI[n][0], abs=1e-12)
     assert hi == pytest.approx(OLD_CI[n][1], abs=1e-12)
     assert evaluate.t_quantile_975(n - 1) == float(scipy.stats.t.ppf(0.975, n - 1))
+
+
+def test_deliberate_brakes_are_counted_apart_from_rejections() -> None:
+    """A rejection the designator asked for (``last_brake``) is a brake, not a restriction
+    failure; the two counts add up to the rejected steps."""
+    import gymnasium as gym
+
+    import agents
+
+    class HalfBraking(agents.base.BaseDesignator):
+        """Pursuit, but every third decision designates a waypoint far out of reach, as a brake
+        on the first of them and as a plain (unintended) request on the others."""
+
+        def __init__(self, env: Any) -> None:
+            super().__init__(env.action_space)
+            self.pursuit = agents.make_designator("pursuit", env)
+            self.k = 0
+
+        def reset(self, seed: int | None = None) -> None:
+            self.k = 0
+
+        def act(self, obs: Any, env: Any = None) -> Any:
+            self.k += 1
+            self.last_brake = self.k % 6 == 3
+            if self.k % 3 == 0:
+                return np.array([1.0, 1.0], dtype=np.float32)
+            return self.pursuit(obs)
+
+    env = gym.make("TrajExt/LeaderFollow-v0", max_episode_steps=60)
+    rejected: list[bool] = []
+    step = env.step
+
+    def recording_step(action: Any) -> Any:
+        out = step(action)
+        rejected.append(bool(out[4]["restriction_failed"]))
+        return out
+
+    env.step = recording_step  # type: ignore[method-assign]
+    designator = HalfBraking(env.unwrapped)
+    out = evaluate.run_episode(env, designator, seed=1_070_000)
+    assert out["brakes"] > 0 and out["restriction_failures"] > 0
+    assert out["brakes"] + out["restriction_failures"] == sum(rejected)
+    assert evaluate.METRIC_OF["brakes"] == "brakes_per_episode"

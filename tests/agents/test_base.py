@@ -170,6 +170,7 @@ def test_aggregate_keys_and_rates() -> None:
         "collision": [0.0, 0.0],
         "lost": [0.0, 1.0],
         "restriction_failures": [2.0, 4.0],
+        "brakes": [0.0, 1.0],
         "stops": [1.0, 1.0],
         "distance_error": [0.5, 0.7],
         "decision_ms": [0.1, 0.2],
@@ -178,6 +179,7 @@ def test_aggregate_keys_and_rates() -> None:
     assert m["mean_return"] == 2.0 and m["success_rate"] == 0.5
     assert m["std_return"] == pytest.approx(math.sqrt(2.0))
     assert m["restriction_failures_per_episode"] == 3.0 and m["lost_rate"] == 0.5
+    assert m["brakes_per_episode"] == 0.5
     lo, hi = m["ci95_return"]
     assert lo < 2.0 < hi
     assert m["returns"] == [1.0, 3.0]
@@ -201,6 +203,7 @@ def test_rate_intervals_stay_in_unit_range() -> None:
         "collision": [1.0, 1.0, 1.0],
         "lost": [0.0, 0.0, 0.0],
         "restriction_failures": [0.0, 0.0, 9.0],
+        "brakes": [0.0, 0.0, 0.0],
         "stops": [0.0, 0.0, 0.0],
         "distance_error": [0.1, 0.2, 0.3],
         "decision_ms": [0.1, 0.1, 0.1],
@@ -220,6 +223,7 @@ def test_every_interval_contains_its_mean_and_plots_draw(tmp_path: Path) -> None
         "return": [3.0, 1.0, 2.0, 5.0, 4.0],
         "collision": [1.0] * 5,
         "restriction_failures": [0.0, 1.0, 0.0, 0.0, 0.0],
+        "brakes": [0.0, 0.0, 2.0, 0.0, 0.0],
         "distance_error": [0.1, 0.2, 0.3, 0.2, 0.1],
     }
     m = aggregate(per)
