@@ -6,17 +6,16 @@ validation), writes their JSON (and the figures) to ``docs/results/``, then rend
 from those files and puts it into ``README.md`` and ``docs/results/README.md`` between the
 markers ``<!-- benchmark-table -->`` and ``<!-- /benchmark-table -->``.
 
-======================  ========================================================  ==========
-file                    designators (paired with pursuit on the same episodes)    episodes
-======================  ========================================================  ==========
-``benchmark.json``      random, pursuit, feasible_search, safety_critic (3 seeds)  200
-``planner.json``        pursuit, planner                                           200
-``headroom_oracle.json``  pursuit, oracle (privileged)                             first 50
-======================  ========================================================  ==========
+The evaluations (each pairs its designators with pursuit on the same episodes):
 
-``--table-only`` re-renders the table from the JSON files already there; ``--jobs`` runs that
-many evaluations at once (each is one process; the returns do not depend on it, the
-``ms/decision`` figures do).
+* ``benchmark.json``: random, pursuit, feasible_search, safety_critic (3 seeds); 200 episodes;
+* ``planner.json``: pursuit, planner; 200 episodes;
+* ``headroom_oracle.json``: pursuit, oracle (privileged); the first 50 episodes;
+* ``end_to_end.json``: pursuit, maskable_ppo_brake (3 seeds; no designator inside); 200.
+
+``--table-only`` re-renders the table from the JSON files already there; ``--only NAME ...``
+runs those evaluations alone, then re-renders; ``--jobs`` runs that many evaluations at once
+(each is one process; the returns do not depend on it, the ``ms/decision`` figures do).
 """
 
 from __future__ import annotations
@@ -38,6 +37,7 @@ ENVS = (
     "TrajExt/LeaderFollowCluttered-v0",
 )
 MODELS = [f"models/LeaderFollow-v0/safety_critic_seed{k}" for k in range(3)]
+END_TO_END = [f"models/LeaderFollow-v0/maskable_ppo_brake_seed{k}" for k in range(3)]
 SEED = 7
 START, END = "<!-- benchmark-table -->", "<!-- /benchmark-table -->"
 
@@ -63,11 +63,16 @@ RUNS: dict[str, tuple[list[str], list[str]]] = {
         ["--episodes", "50", "--designators", "pursuit", "oracle"],
         ["oracle"],
     ),
+    "end_to_end.json": (
+        ["--episodes", "200", "--designators", "pursuit", "--model", *END_TO_END],
+        ["maskable_ppo_brake"],
+    ),
 }
 LABELS = {
     "safety_critic": "safety_critic (3 seeds)",
     "planner": "planner (search, observation only)",
     "oracle": "oracle (privileged; first 50 episodes)",
+    "maskable_ppo_brake": "maskable_ppo_brake (3 seeds, network only)",
 }
 
 
@@ -105,6 +110,8 @@ def _row(env: str, name: str, result: dict[str, Any]) -> str:
         f"{m['collision_rate']:.2f}",
         f"{m['lost_rate']:.2f}",
         _fmt(m["restriction_failures_per_episode"]),
+        # (results written before evaluate.py counted deliberate brakes have none to count)
+        _fmt(m.get("brakes_per_episode", 0.0)),
     ]
     cells.append(f"{m['mean_decision_ms']:.2f}")
     return "| " + " | ".join(cells) + " |"
@@ -114,7 +121,8 @@ def table(results: dict[str, list[dict[str, Any]]]) -> str:
     """The markdown table of every run's designators, per env in :data:`ENVS` order."""
     head = (
         "| env | designator | return [95% CI] | Δ vs pursuit, paired [95% CI] | P(better) "
-        "| collision | lost | rejections/ep | ms/decision |\n|---|---|---|---|---|---|---|---|---|"
+        "| collision | lost | rejections/ep | brakes/ep | ms/decision |\n"
+        "|---|---|---|---|---|---|---|---|---|---|"
     )
     lines = [head]
     for env in ENVS:
@@ -141,16 +149,20 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--table-only", action="store_true", help="only re-render the table")
     parser.add_argument("--jobs", type=int, default=2, help="evaluations run at once (default 2)")
+    parser.add_argument("--only", nargs="+", choices=sorted(RUNS), help="run only these")
     args = parser.parse_args(argv)
     if args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
+    if args.table_only and args.only:
+        parser.error("--table-only and --only exclude each other")
     docs = [ROOT / "README.md", RESULTS / "README.md"]
     for path in docs:
         if path.read_text().count(START) != 1:
             parser.error(f"{path} needs one {START} and one {END} marker")
     if not args.table_only:
+        names = args.only or list(RUNS)
         with ThreadPoolExecutor(args.jobs) as pool:
-            for name, wall in zip(RUNS, pool.map(evaluate, RUNS), strict=True):
+            for name, wall in zip(names, pool.map(evaluate, names), strict=True):
                 print(f"{name}: {wall / 60:.1f} min")
     results = {name: json.loads((RESULTS / name).read_text()) for name in RUNS}
     text = table(results)
