@@ -18,6 +18,21 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: a PPO preset that trains in seconds (256 steps, evaluated and checkpointed at 128 and 256)
+TINY = """
+default:
+  n_timesteps: 256
+  n_envs: 2
+  n_steps: 64
+  batch_size: 64
+  n_epochs: 1
+  normalize: true
+  eval_freq: 128
+  eval_episodes: 1
+  checkpoint_freq: 128
+  policy_kwargs: {net_arch: [16], activation_fn: tanh}
+"""
+
 
 def run_script(
     script: str | Path,

@@ -11,23 +11,14 @@ from pathlib import Path
 import gymnasium as gym
 import pytest
 from _scripts import ROOT, assert_one_line_error, run_script
+from _scripts import TINY as TINY_PPO
 
 import trajext_gym  # noqa: F401
 
 ENV_ID = "TrajExt/LeaderFollow-v0"
-TINY = """
-default:
-  n_timesteps: 256
-  n_envs: 2
-  n_steps: 64
-  batch_size: 64
-  n_epochs: 1
-  normalize: true
-  eval_freq: 0
-  checkpoint_freq: 128
-  policy_kwargs: {net_arch: [16], activation_fn: tanh}
-  residual: {base: pursuit, scale: 0.25}
-"""
+TINY = TINY_PPO.replace("  eval_freq: 128\n  eval_episodes: 1\n", "  eval_freq: 0\n") + (
+    "  residual: {base: pursuit, scale: 0.25}\n"
+)
 
 
 def run(script: str, *args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:

@@ -24,7 +24,14 @@ MODELS = ROOT / "models" / "LeaderFollow-v0"
 ENV_ID = "TrajExt/LeaderFollow-v0"
 SHORT = '{"max_episode_steps": 4}'
 FAST = ["--episodes", "1", "--no-progress-bar"]
-DELETE = object()
+class _Delete:
+    """Marker: remove the field (its repr is stable, so test ids agree across xdist workers)."""
+
+    def __repr__(self) -> str:
+        return "DELETE"
+
+
+DELETE = _Delete()
 
 
 # -- helpers ---------------------------------------------------------------------------------------

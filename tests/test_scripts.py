@@ -7,23 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _scripts import ROOT, assert_one_line_error
+from _scripts import ROOT, TINY, assert_one_line_error
 from _scripts import run_script as run
 
 ENV_ID = "TrajExt/LeaderFollow-v0"
-TINY = """
-default:
-  n_timesteps: 256
-  n_envs: 2
-  n_steps: 64
-  batch_size: 64
-  n_epochs: 1
-  normalize: true
-  eval_freq: 128
-  eval_episodes: 1
-  checkpoint_freq: 128
-  policy_kwargs: {net_arch: [16], activation_fn: tanh}
-"""
 METRICS = (
     "mean_return",
     "std_return",

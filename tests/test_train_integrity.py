@@ -16,22 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from _scripts import ROOT, assert_one_line_error, load_script, main_error, run_script
+from _scripts import ROOT, TINY, assert_one_line_error, load_script, main_error, run_script
 
 ENV_ID = "TrajExt/LeaderFollow-v0"
-TINY = """
-default:
-  n_timesteps: 256
-  n_envs: 2
-  n_steps: 64
-  batch_size: 64
-  n_epochs: 1
-  normalize: true
-  eval_freq: 128
-  eval_episodes: 1
-  checkpoint_freq: 128
-  policy_kwargs: {net_arch: [16], activation_fn: tanh}
-"""
 SAC_TINY = """
 default:
   n_timesteps: 128
