@@ -1,15 +1,16 @@
+script: train.py
 args:
   env: TrajExt/LeaderFollow-v0
-  algo: safety_critic
+  algo: maskable_ppo
   timesteps: null
   n_envs: null
   seed: 0
-  out: runs/bench/safety_critic_s0
-  hyperparams: safety_critic
+  out: runs/brake/s0
+  hyperparams: maskable_ppo_brake
   name: null
   resume: false
-  overwrite: true
-  vec_env: dummy
+  overwrite: false
+  vec_env: auto
   normalize: null
   checkpoint_freq: null
   eval_freq: null
@@ -17,32 +18,38 @@ args:
   progress_bar: false
   verbose: 0
 hyperparams:
-  n_timesteps: 60000
-  n_envs: 1
-  discrete:
-    base: pursuit
-    n_directions: 8
-    radii:
-    - 0.2
-    - 0.5
-    include_none: true
-  collect:
-    lookahead: 2
-  fit:
-    epochs: 25
-    batch_size: 256
-    learning_rate: 0.001
-    weight_decay: 0.0001
-  threshold: 0.2
-  hidden:
-  - 128
-  - 128
   policy: MlpPolicy
-  normalize: false
+  n_timesteps: 2000000
+  n_envs: 8
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: 0.0003
+  gamma: 0.95
+  gae_lambda: 0.9
+  clip_range: 0.2
+  ent_coef: 0.01
+  normalize:
+    norm_obs: true
+    norm_reward: true
+  policy_kwargs:
+    net_arch:
+    - 128
+    - 128
+    activation_fn: tanh
+  discrete:
+    n_directions: 16
+    radii:
+    - 0.25
+    - 0.5
+    - 0.75
+    - 1.0
+    include_none: true
+    brake: true
+  eval_freq: 100000
+  eval_episodes: 20
+  checkpoint_freq: 200000
   env_kwargs: {}
-  eval_freq: 10000
-  eval_episodes: 5
-  checkpoint_freq: 10000
 versions:
   python: 3.11.7
   trajext_gym: 0.1.0
