@@ -414,3 +414,40 @@ def test_maps_are_the_exact_solution_rounded_once(
     big, small = _sympy_maps(n, m, dt, objective, continuity)
     assert s.G.tolist() == big
     assert s.g.tolist() == small
+
+
+def test_stability_is_decided_exactly_and_agrees_where_eigvals_is_reliable() -> None:
+    """``is_stable`` (exact Schur-Cohn on the characteristic polynomial) agrees with LAPACK's
+    spectral radius wherever that is well away from 1, and decides the ill-conditioned map of
+    n=15, m=8, dt=0.1 s (whose ``eigvals`` radius is 0.94 or 1.003 depending on the OpenBLAS
+    kernel) the same way everywhere."""
+    for kw in (
+        {},
+        {"n": 7, "m": 2},
+        {"n": 7, "m": 3},
+        {"n": 6, "m": 2},
+        {"n": 7, "m": 2, "objective": "min-jerk"},
+        {"n": 9, "m": 4, "dt": 1.5, "objective": "min-acceleration", "continuity": "C2"},
+    ):
+        s = ExtensionSolver(**kw)
+        assert abs(s.spectral_radius - 1.0) > 1e-3, kw  # (premise: eigvals is reliable here)
+        assert s.is_stable == (s.spectral_radius < 1.0), kw
+    assert ExtensionSolver(n=15, m=8, dt=0.1, objective="min-jerk").is_stable
+
+
+def test_the_exact_unit_circle_test_on_known_roots() -> None:
+    from fractions import Fraction
+
+    from trajext_gym.core.solver import _roots_inside_unit_circle
+
+    def poly(*roots: Fraction) -> list[Fraction]:
+        c = [Fraction(1)]
+        for r in roots:
+            c = [a - r * b for a, b in zip([*c, Fraction(0)], [Fraction(0), *c], strict=True)]
+        return c
+
+    half, nine = Fraction(1, 2), Fraction(9, 10)
+    assert _roots_inside_unit_circle(poly(half, -nine, Fraction(0)))
+    assert not _roots_inside_unit_circle(poly(half, Fraction(1)))  # on the circle: outside
+    assert not _roots_inside_unit_circle(poly(half, Fraction(-11, 10)))
+    assert not _roots_inside_unit_circle(poly(Fraction(1, 1000), Fraction(1001, 1000)))

@@ -179,6 +179,50 @@ def _exact_maps(
     return maps
 
 
+def _char_poly(big_g: FloatArray) -> tuple[list[int], int]:
+    """``(c, e)``: the characteristic polynomial ``l^n + c[1] l^(n-1) + ... + c[n]`` of the
+    integer matrix ``2^e G`` (``G``'s floats are dyadic rationals, so ``2^e G`` is exact),
+    by Faddeev-LeVerrier in integers (each division by ``k`` is exact)."""
+    frac = [[Fraction(v) for v in row] for row in big_g.tolist()]
+    e = max(f.denominator.bit_length() - 1 for row in frac for f in row)
+    b = [[int(f * (1 << e)) for f in row] for row in frac]
+    n = len(b)
+    m = [[0] * n for _ in range(n)]
+    c = [1]
+    for k in range(1, n + 1):
+        m = [[sum(b[i][t] * m[t][j] for t in range(n)) for j in range(n)] for i in range(n)]
+        for i in range(n):
+            m[i][i] += c[-1]
+        trace = sum(sum(b[i][t] * m[t][i] for t in range(n)) for i in range(n))
+        c.append(-trace // k)
+    return c, e
+
+
+def _roots_inside_unit_circle(coeffs: list[Fraction]) -> bool:
+    """Whether every root of ``sum coeffs[k] z^(n-k)`` (highest first) has ``|z| < 1``: the
+    Schur-Cohn test, exact in rationals (a root on the circle counts as outside)."""
+    p = coeffs
+    while len(p) > 1:
+        lead, const = p[0], p[-1]
+        if abs(const) >= abs(lead):
+            return False
+        rev = p[::-1]
+        q = [lead * p[k] - const * rev[k] for k in range(len(p) - 1)]
+        p = [v / q[0] for v in q]
+    return True
+
+
+@functools.lru_cache(maxsize=64)
+def _stable(n: int, m: int, dt: float, objective: str, continuity: str) -> bool:
+    """Every eigenvalue of the float extension map ``G`` strictly inside the unit circle, decided
+    exactly (its characteristic polynomial in integers, then Schur-Cohn), so that whether a
+    setting is accepted does not depend on LAPACK: ``eigvals`` of the ill-conditioned maps of
+    large ``n`` and ``m * dt`` differs by several percent between BLAS kernels."""
+    c, e = _char_poly(_exact_maps(n, m, dt, objective, continuity)[0])
+    scale = Fraction(1, 1 << e)
+    return _roots_inside_unit_circle([Fraction(ck) * scale**k for k, ck in enumerate(c)])
+
+
 # -- compiled affine maps (one kernel call per query) --------------------------------------------
 @njit
 def _carry(big_g: FloatArray, prev: FloatArray, base: FloatArray) -> None:
@@ -372,6 +416,14 @@ class ExtensionSolver:
         if self._rho is None:
             self._rho = float(np.max(np.abs(np.linalg.eigvals(self._G))))
         return self._rho
+
+    @property
+    def is_stable(self) -> bool:
+        """Whether every eigenvalue of ``G`` lies strictly inside the unit circle (then a chain
+        driven by bounded waypoints stays bounded), decided exactly: the same answer on every
+        machine, where :attr:`spectral_radius` (LAPACK's eigenvalues) is an estimate that can be
+        far off for the ill-conditioned maps of large ``n`` and ``m * dt``."""
+        return _stable(self.n, self.m, self.dt, self.objective, self.continuity)
 
     @property
     def g(self) -> FloatArray:

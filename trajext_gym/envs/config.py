@@ -242,7 +242,7 @@ class LeaderFollowConfig:
             solver = ExtensionSolver(
                 n=self.n, m=self.m, dt=self.dt, objective=self.objective, continuity=self.continuity
             )
-            rho = solver.spectral_radius
+            stable = solver.is_stable
         except (ValueError, ArithmeticError) as exc:  # (numpy's LinAlgError is a ValueError)
             hint = ""
             if "linearly dependent" in str(exc):
@@ -252,11 +252,12 @@ class LeaderFollowConfig:
                     "nearer 1 s"
                 )
             raise ValueError(f"no extension solver for {params}: {exc}{hint}") from exc
-        if rho >= 1.0:
+        if not stable:
             raise ValueError(
                 f"objective={self.objective!r} with n={self.n}, m={self.m}, dt={self.dt}, "
-                f"continuity={self.continuity!r} gives an unstable extension map (spectral "
-                f"radius {rho:.3g} >= 1): use objective='min-acceleration' or "
+                f"continuity={self.continuity!r} gives an unstable extension map (an "
+                f"eigenvalue on or outside the unit circle; spectral radius about "
+                f"{solver.spectral_radius:.3g}): use objective='min-acceleration' or "
                 f"'min-jerk', or fewer free coefficients (smaller n)"
             )
         world = self.world
