@@ -5,6 +5,9 @@ A bundle is a directory holding
 * ``model.zip`` — the Stable-Baselines3 model (weights and optimiser state);
 * ``vecnormalize.pkl`` — the ``VecNormalize`` statistics, present exactly when the run normalised
   observations;
+* ``shield.zip`` — present exactly when the manifest's ``wrappers.shield`` is set: a learned risk
+  model (``agents.safety_critic.RiskModel``) that makes a discrete policy with a BRAKE index
+  brake when the predicted risk of contact exceeds the shield's threshold (``agents.shield``);
 * ``manifest.json`` — what the policy is: the algorithm, the designator name, the env id and the
   keyword arguments it was trained with, the training-time wrappers (residual base, discrete
   waypoint grid, rejection penalty), the observation/action spaces, the step count of the weights,
@@ -52,6 +55,7 @@ __all__ = [
     "MANIFEST",
     "MANIFEST_HASH",
     "MODEL",
+    "SHIELD",
     "VECNORMALIZE",
     "Bundle",
     "check_env_matches",
@@ -69,6 +73,7 @@ MANIFEST = "manifest.json"
 MANIFEST_HASH = "manifest_sha256"
 MODEL = "model.zip"
 VECNORMALIZE = "vecnormalize.pkl"
+SHIELD = "shield.zip"
 REQUIRED = (
     "format",
     "algo",
@@ -152,6 +157,13 @@ class Bundle:
         return self.stats_file or self.directory / VECNORMALIZE
 
     @property
+    def shield_path(self) -> Path | None:
+        """The shield's risk model (:data:`SHIELD`), or None when the bundle has no shield."""
+        if self.manifest["wrappers"].get("shield") is None:
+            return None
+        return self.directory / SHIELD
+
+    @property
     def location(self) -> Path:
         """The path to pass to :func:`read_bundle` (or ``load_policy``) for this same bundle."""
         return self.source or self.directory
@@ -175,9 +187,14 @@ def _replace_atomically(tmp: Path, final: Path) -> None:
 
 
 def write_bundle(
-    directory: str | Path, model: Any, vecnormalize: Any, manifest: dict[str, Any]
+    directory: str | Path,
+    model: Any,
+    vecnormalize: Any,
+    manifest: dict[str, Any],
+    shield: Any = None,
 ) -> Path:
-    """Save ``model`` (+ ``vecnormalize`` statistics, if not None) as a bundle in ``directory``.
+    """Save ``model`` (+ ``vecnormalize`` statistics, if not None; + a ``shield`` risk model, if
+    not None, as :data:`SHIELD`) as a bundle in ``directory``.
 
     ``manifest`` holds every :data:`REQUIRED` field except ``format``, ``normalize``, ``files``
     and ``num_timesteps``, which are filled in here, as is :data:`MANIFEST_HASH`. Each file is
@@ -201,6 +218,13 @@ def write_bundle(
         files[VECNORMALIZE] = sha256(out / VECNORMALIZE)
     else:
         (out / VECNORMALIZE).unlink(missing_ok=True)
+    if shield is not None:
+        tmp_shield = out / f".{SHIELD}.tmp.zip"
+        shield.save(tmp_shield)
+        _replace_atomically(tmp_shield, out / SHIELD)
+        files[SHIELD] = sha256(out / SHIELD)
+    else:
+        (out / SHIELD).unlink(missing_ok=True)
     full = {
         "format": FORMAT,
         **manifest,
@@ -312,6 +336,11 @@ def read_bundle(path: str | Path) -> Bundle:
         raise ValueError(
             f"{directory}: {VECNORMALIZE} is there but the manifest does not list it "
             "(normalize=false): statistics of another run? remove it or re-save the bundle"
+        )
+    if SHIELD not in files and (directory / SHIELD).exists():
+        raise ValueError(
+            f"{directory}: {SHIELD} is there but the manifest does not list it (no "
+            "wrappers.shield): a shield of another bundle? remove it or rebuild the shield"
         )
     for name, digest in files.items():
         f = directory / name
@@ -431,7 +460,7 @@ def check_manifest(m: dict[str, Any], where: str) -> None:
         _check_space(where, field, m[field])
     _check_wrappers(where, m["wrappers"], m["action_space"]["type"])
     _check_env(where, m["env_kwargs"], m["env_config"])
-    _check_files(where, m["files"], m["normalize"])
+    _check_files(where, m["files"], m["normalize"], m["wrappers"].get("shield") is not None)
 
 
 def _check_space(where: str, field: str, space: Any) -> None:
@@ -459,9 +488,10 @@ def _check_space(where: str, field: str, space: Any) -> None:
 
 
 def _check_wrappers(where: str, w: Any, action_type: str) -> None:
-    """``{residual, discrete, rejection_penalty}``: residual null or ``{base?, scale?}``, discrete
-    null or ``DiscreteWaypoints`` / ``ResidualWaypointChoice`` settings, penalty >= 0."""
-    _check_keys(where, "wrappers", w, ("residual", "discrete", "rejection_penalty"))
+    """``{residual, discrete, rejection_penalty, shield?}``: residual null or ``{base?, scale?}``,
+    discrete null or ``DiscreteWaypoints`` / ``ResidualWaypointChoice`` settings, penalty >= 0,
+    shield (:func:`_check_shield`) only on a grid with a BRAKE index."""
+    _check_keys(where, "wrappers", w, ("residual", "discrete", "rejection_penalty"), ("shield",))
     residual, discrete, penalty = w["residual"], w["discrete"], w["rejection_penalty"]
     if not (_is_real(penalty) and penalty >= 0):
         raise _bad(where, "wrappers.rejection_penalty", "a number >= 0", penalty)
@@ -495,6 +525,27 @@ def _check_wrappers(where: str, w: Any, action_type: str) -> None:
             f"{where}: manifest action_space is {action_type} but wrappers.discrete is "
             f"{'set' if discrete is not None else 'null'} (a grid policy acts in Discrete)"
         )
+    if w.get("shield") is not None:
+        _check_shield(where, w["shield"], discrete)
+
+
+SHIELD_KEYS = ("threshold", "lookahead", "episodes", "base")
+
+
+def _check_shield(where: str, shield: Any, discrete: Any) -> None:
+    """``{threshold in (0, 1), lookahead >= 1, episodes >= 1, base: the shielded bundle's content
+    hash}``, on a grid with ``brake: true`` (the shield's action is the BRAKE index)."""
+    _check_keys(where, "wrappers.shield", shield, SHIELD_KEYS)
+    threshold, lookahead, episodes = shield["threshold"], shield["lookahead"], shield["episodes"]
+    if not (_is_real(threshold) and 0 < threshold < 1):
+        raise _bad(where, "wrappers.shield.threshold", "a number in (0, 1)", threshold)
+    for key, value in (("lookahead", lookahead), ("episodes", episodes)):
+        if not (_is_int(value) and value >= 1):
+            raise _bad(where, f"wrappers.shield.{key}", "an int >= 1", value)
+    if not (isinstance(shield["base"], str) and _HEX64.fullmatch(shield["base"])):
+        raise _bad(where, "wrappers.shield.base", "a hex SHA-256", shield["base"])
+    if discrete is None or discrete.get("brake") is not True:
+        raise ValueError(f"{where}: manifest wrappers.shield needs wrappers.discrete.brake: true")
 
 
 def _check_env(where: str, env_kwargs: Any, env_config: Any) -> None:
@@ -518,12 +569,16 @@ def _check_env(where: str, env_kwargs: Any, env_config: Any) -> None:
         raise ValueError(f"{where}: manifest field env_kwargs is not valid ({exc})") from None
 
 
-def _check_files(where: str, files: Any, normalize: bool) -> None:
-    """``{model.zip: SHA-256}``, plus ``vecnormalize.pkl`` exactly when ``normalize``."""
-    expected = [MODEL, VECNORMALIZE] if normalize else [MODEL]
+def _check_files(where: str, files: Any, normalize: bool, shield: bool = False) -> None:
+    """``{model.zip: SHA-256}``, plus ``vecnormalize.pkl`` exactly when ``normalize`` and
+    ``shield.zip`` exactly when the wrappers have a ``shield``."""
+    expected = [MODEL, *([VECNORMALIZE] if normalize else []), *([SHIELD] if shield else [])]
     if not isinstance(files, dict) or sorted(files) != sorted(expected):
         listed = sorted(files) if isinstance(files, dict) else files
-        raise _bad(where, "files", f"the SHA-256 of {expected} (normalize={normalize})", listed)
+        raise _bad(
+            where, "files", f"the SHA-256 of {expected} (normalize={normalize}, shield={shield})",
+            listed,
+        )  # fmt: skip
     for name, digest in files.items():
         if not (isinstance(digest, str) and _HEX64.fullmatch(digest)):
             raise _bad(where, f"files.{name}", "a hex SHA-256", digest)

@@ -5,8 +5,10 @@ its ``VecNormalize`` statistics if any, and a manifest saying which algorithm an
 training-time wrappers made it), checks that the env matches what the policy was trained for,
 and returns an :class:`SB3Designator` that reproduces the training-time action pipeline: a plain
 policy, a residual on an observation-only heuristic (:class:`ResidualActionWrapper`), or a
-masked discrete choice over the waypoint grid (``trajext_gym.envs.wrappers.DiscreteWaypoints``).
-The policy sees the observation only; a discrete policy's mask comes from the env's what-if check.
+masked discrete choice over the waypoint grid (``trajext_gym.envs.wrappers.DiscreteWaypoints``),
+with, when the bundle has one, a learned shield that takes the grid's BRAKE index when its risk
+model says contact is near (``agents.shield``). The policy sees the observation only; a discrete
+policy's mask comes from the env's what-if check.
 """
 
 from __future__ import annotations
@@ -286,6 +288,10 @@ class SB3Designator(BaseDesignator):
             observation-only designator (:class:`ResidualActionWrapper`).
         discrete: the ``DiscreteWaypoints`` settings when the policy chooses among a masked grid
             of waypoints (the mask is the env's batched what-if check, as in training).
+        shield: a risk model (``agents.safety_critic.RiskModel``) and its threshold: when the
+            predicted risk of the raw observation exceeds the threshold, the designator takes the
+            grid's BRAKE index instead of asking the policy (``agents.shield``); the grid needs
+            ``brake=True``.
         deterministic: act with the policy's mode instead of sampling.
         name: the designator's table name.
     """
@@ -300,6 +306,7 @@ class SB3Designator(BaseDesignator):
         name: str = "ppo",
         residual: dict[str, Any] | None = None,
         discrete: dict[str, Any] | None = None,
+        shield: tuple[Any, float] | None = None,
     ) -> None:
         super().__init__(env.action_space)
         self.residual_base: Any = None
@@ -312,6 +319,9 @@ class SB3Designator(BaseDesignator):
             self.residual_scale = float(residual.get("scale", 0.5))
         if discrete:
             self.grid = discrete_wrapper(env, **discrete)
+        if shield is not None and getattr(self.grid, "brake_index", None) is None:
+            raise ValueError("a shield needs a discrete grid with brake=True (its BRAKE index)")
+        self.shield = shield
         if vecnormalize is not None:
             vecnormalize.training = False
             vecnormalize.norm_reward = False
@@ -329,10 +339,13 @@ class SB3Designator(BaseDesignator):
         if self.grid is not None:
             self.grid.observe(obs)
             masks = self.grid.masks_for(self._require_env(env))
-            index, _ = self.model.predict(
-                x, deterministic=self.deterministic, action_masks=masks[None, :]
-            )
-            i = int(np.asarray(index).reshape(-1)[0])
+            if self.shield is not None and self.shield[0].risk(obs)[0] > self.shield[1]:
+                i = int(self.grid.brake_index)
+            else:
+                index, _ = self.model.predict(
+                    x, deterministic=self.deterministic, action_masks=masks[None, :]
+                )
+                i = int(np.asarray(index).reshape(-1)[0])
             self.last_brake = i == self.grid.brake_index
             return self.grid.action_for(i, masks)
         action, _ = self.model.predict(x, deterministic=self.deterministic)
@@ -397,6 +410,20 @@ def load_policy(
         except Exception as exc:
             raise ValueError(f"{stats}: cannot be loaded ({exc})") from None
     wrappers = m["wrappers"]
+    shield = None
+    if bundle.shield_path is not None:
+        from agents.safety_critic import RiskModel
+
+        try:
+            risk = RiskModel.load(bundle.shield_path)
+        except Exception as exc:
+            raise ValueError(f"{bundle.shield_path}: cannot be loaded ({exc})") from None
+        if risk.observation_space.shape != env.observation_space.shape:
+            raise ValueError(
+                f"{bundle.shield_path}: the shield reads observations of shape "
+                f"{risk.observation_space.shape}, the env gives {env.observation_space.shape}"
+            )
+        shield = (risk, float(wrappers["shield"]["threshold"]))
     return SB3Designator(
         model,
         env,
@@ -405,4 +432,5 @@ def load_policy(
         name=bundle.name,
         residual=wrappers.get("residual"),
         discrete=wrappers.get("discrete"),
+        shield=shield,
     )

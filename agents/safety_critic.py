@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from agents import _supervised
 
-__all__ = ["RiskLabels", "SafetyCritic", "collect_risk_labels", "fit_risk"]
+__all__ = ["RiskLabels", "RiskModel", "SafetyCritic", "collect_risk_labels", "fit_risk"]
 
 
 class RiskLabels:
@@ -80,8 +80,52 @@ def collect_risk_labels(
     return RiskLabels(np.stack(obs_rows), np.asarray(labels, dtype=np.float32))
 
 
-class SafetyCritic(_supervised.SupervisedModel):
-    """``P(collision soon | observation)`` and the switch of the module docstring.
+class RiskModel(_supervised.SupervisedModel):
+    """``P(collision soon | observation)``: an MLP classifier on standardised observations.
+
+    The risk part of :class:`SafetyCritic` and of a model bundle's shield (``agents.shield``);
+    saved as a zip with ``settings.json`` and ``weights.pt`` (``agents._supervised``).
+
+    Args:
+        observation_space: the env's observation space (Box).
+        hidden: hidden layer widths.
+        seed: torch seed of the initial weights.
+    """
+
+    def __init__(
+        self,
+        observation_space: gym.spaces.Box,
+        *,
+        hidden: tuple[int, ...] = (128, 128),
+        seed: int = 0,
+    ) -> None:
+        self.observation_space = observation_space
+        self.hidden = tuple(int(h) for h in hidden)
+        dim = int(np.prod(observation_space.shape))
+        th.manual_seed(seed)
+        self.net = _supervised.mlp(dim, 1, self.hidden)
+        self.mean = np.zeros(dim, dtype=np.float32)
+        self.std = np.ones(dim, dtype=np.float32)
+        self.num_timesteps = 0
+
+    def risk(self, obs: NDArray[np.floating]) -> NDArray[np.float64]:
+        """Predicted probabilities ``(N,)`` for raw observations ``(N, obs_dim)``."""
+        x = (np.atleast_2d(np.asarray(obs, dtype=np.float32)) - self.mean) / self.std
+        with th.no_grad():
+            logits = self.net(th.as_tensor(x, dtype=th.float32)).squeeze(1)
+        return th.sigmoid(logits).numpy().astype(np.float64)
+
+    def settings(self) -> dict[str, Any]:
+        return {"hidden": list(self.hidden)}
+
+    @classmethod
+    def from_settings(cls, space: gym.spaces.Box, s: dict[str, Any]) -> RiskModel:
+        return cls(space, hidden=tuple(s["hidden"]))
+
+
+class SafetyCritic(RiskModel):
+    """The switch of the module docstring: the base's waypoint, or the recovery candidate when
+    the predicted risk (:class:`RiskModel`) exceeds ``threshold``.
 
     Args:
         observation_space: the env's observation space (Box).
@@ -108,25 +152,11 @@ class SafetyCritic(_supervised.SupervisedModel):
                 raise ValueError(f"{name} {index} outside [0, {n_candidates})")
         if not 0.0 < threshold < 1.0:
             raise ValueError(f"threshold must be in (0, 1), got {threshold}")
-        self.observation_space = observation_space
+        super().__init__(observation_space, hidden=hidden, seed=seed)
         self.action_space = gym.spaces.Discrete(n_candidates)
         self.base_index = int(base_index)
         self.recovery_index = int(recovery_index)
         self.threshold = float(threshold)
-        self.hidden = tuple(int(h) for h in hidden)
-        dim = int(np.prod(observation_space.shape))
-        th.manual_seed(seed)
-        self.net = _supervised.mlp(dim, 1, self.hidden)
-        self.mean = np.zeros(dim, dtype=np.float32)
-        self.std = np.ones(dim, dtype=np.float32)
-        self.num_timesteps = 0
-
-    def risk(self, obs: NDArray[np.floating]) -> NDArray[np.float64]:
-        """Predicted probabilities ``(N,)`` for raw observations ``(N, obs_dim)``."""
-        x = (np.atleast_2d(np.asarray(obs, dtype=np.float32)) - self.mean) / self.std
-        with th.no_grad():
-            logits = self.net(th.as_tensor(x, dtype=th.float32)).squeeze(1)
-        return th.sigmoid(logits).numpy().astype(np.float64)
 
     def predict(
         self, obs: NDArray[np.floating], deterministic: bool = True, **_: Any
@@ -157,7 +187,7 @@ class SafetyCritic(_supervised.SupervisedModel):
 
 
 def fit_risk(
-    model: SafetyCritic,
+    model: RiskModel,
     data: RiskLabels,
     *,
     epochs: int = 25,

@@ -11,7 +11,9 @@ The evaluations (each pairs its designators with pursuit on the same episodes):
 * ``benchmark.json``: random, pursuit, feasible_search, safety_critic (3 seeds); 200 episodes;
 * ``planner.json``: pursuit, planner; 200 episodes;
 * ``headroom_oracle.json``: pursuit, oracle (privileged); the first 50 episodes;
-* ``end_to_end.json``: pursuit, maskable_ppo_brake (3 seeds; no designator inside); 200.
+* ``end_to_end.json``: pursuit, maskable_ppo_brake (3 seeds; no designator inside); 200;
+* ``shield.json``: pursuit, maskable_ppo_brake_shield (the same policies with a learned shield,
+  ``agents.shield``; 3 seeds; no designator inside); 200.
 
 ``--table-only`` re-renders the table from the JSON files already there; ``--only NAME ...``
 runs those evaluations alone, then re-renders; ``--jobs`` runs that many evaluations at once
@@ -38,6 +40,7 @@ ENVS = (
 )
 MODELS = [f"models/LeaderFollow-v0/safety_critic_seed{k}" for k in range(3)]
 END_TO_END = [f"models/LeaderFollow-v0/maskable_ppo_brake_seed{k}" for k in range(3)]
+SHIELDED = [f"models/LeaderFollow-v0/maskable_ppo_brake_shield_seed{k}" for k in range(3)]
 SEED = 7
 START, END = "<!-- benchmark-table -->", "<!-- /benchmark-table -->"
 
@@ -67,12 +70,17 @@ RUNS: dict[str, tuple[list[str], list[str]]] = {
         ["--episodes", "200", "--designators", "pursuit", "--model", *END_TO_END],
         ["maskable_ppo_brake"],
     ),
+    "shield.json": (
+        ["--episodes", "200", "--designators", "pursuit", "--model", *SHIELDED],
+        ["maskable_ppo_brake_shield"],
+    ),
 }
 LABELS = {
     "safety_critic": "safety_critic (3 seeds)",
     "planner": "planner (search, observation only)",
     "oracle": "oracle (privileged; first 50 episodes)",
     "maskable_ppo_brake": "maskable_ppo_brake (3 seeds, network only)",
+    "maskable_ppo_brake_shield": "maskable_ppo_brake_shield (3 seeds, networks only)",
 }
 
 

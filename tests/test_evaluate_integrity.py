@@ -24,6 +24,8 @@ MODELS = ROOT / "models" / "LeaderFollow-v0"
 ENV_ID = "TrajExt/LeaderFollow-v0"
 SHORT = '{"max_episode_steps": 4}'
 FAST = ["--episodes", "1", "--no-progress-bar"]
+
+
 class _Delete:
     """Marker: remove the field (its repr is stable, so test ids agree across xdist workers)."""
 

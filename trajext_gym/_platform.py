@@ -57,7 +57,7 @@ def untested_versions(installed: dict[str, str] | None = None) -> list[str]:
 
 def check_platform() -> None:
     """Warn (:class:`PortabilityWarning`, one line each) about what breaks the promise."""
-    if numba.config.USING_SVML:
+    if getattr(numba.config, "USING_SVML", False):
         warnings.warn(
             "trajext_gym: numba uses Intel SVML, so compiled kernels may differ in the last bit "
             "from other machines; set NUMBA_DISABLE_INTEL_SVML=1 before importing numba",

@@ -580,5 +580,5 @@ class LeaderFollowVectorEnv(VectorEnv):
         if clip_rows(a, out) >= 0:
             bad = np.flatnonzero(~np.isfinite(a).all(axis=1))[:10].tolist()
             raise ValueError(f"actions must be finite; rows {bad} have NaN/inf")
-        rows: list[list[float]] = out.tolist()
+        rows: list[list[float]] = out.tolist()  # type: ignore[assignment]
         return rows

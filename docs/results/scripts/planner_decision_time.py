@@ -1,4 +1,4 @@
-"""CPU time of the planner's decisions on one episode (the sixth session's A/B figure).
+"""CPU time of the planner's decisions on one episode (the A/B figure of 2026-12-20, the step's stages compiled).
 
     python docs/results/scripts/planner_decision_time.py [--decisions 25]
 

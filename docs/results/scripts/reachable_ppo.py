@@ -1,4 +1,4 @@
-"""The fifth session's reachable-region experiment (docs/results/README.md): plain PPO whose
+"""The reachable-region experiment of 2026-12-20 (docs/results/README.md): plain PPO whose
 action is projected onto pursuit's reachable region before the env sees it.
 
 The agent's action ``a`` designates ``anchor + action_scale · a`` as usual; the wrapper moves
