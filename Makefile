@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CONSTRAINTS ?= constraints.txt
 PIP_FLAGS ?=
 
-.PHONY: setup test test-portable test-oldest benchmark demo lint type bench clean
+.PHONY: setup test test-portable test-oldest benchmark demo lint type bench clean docs
 
 $(BIN)/.installed: pyproject.toml $(CONSTRAINTS)
 	$(PYTHON) -m venv $(VENV)
@@ -18,7 +18,7 @@ setup: $(BIN)/.installed
 test: setup
 	$(BIN)/python -m pytest -n 2 -q
 
-# The golden digests and the tests that compare implementations (README "Determinism").
+# The golden digests and the tests that compare implementations (docs/usage.md, "Determinism").
 PORTABLE_TESTS ?= tests/envs/test_env_golden.py tests/test_kernels_match_python.py \
 	tests/envs/test_vector_env.py tests/envs/test_env_snapshot.py tests/envs/test_env_kernels.py \
 	tests/core/test_solver.py tests/test_pymath.py tests/test_portable.py \
@@ -72,10 +72,15 @@ benchmark: setup
 bench: setup
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
 
+# The documentation site (mkdocs.yml: docs/ and an API reference from the docstrings) into site/;
+# --strict makes every warning an error.
+docs: setup
+	$(BIN)/mkdocs build --strict --site-dir site
+
 clean:
 	rm -rf $(VENV) $(OLDEST_VENV) runs/demo .pytest_cache .mypy_cache .ruff_cache
 
-# Ray scale-out (optional, README "Scaling out on Ray"): a separate venv because ray[rllib] pins
+# Ray scale-out (optional, docs/ray.md): a separate venv because ray[rllib] pins
 # gymnasium==1.2.2. `make test-ray` builds it when missing, then runs a real local 2-node cluster.
 RAY_VENV ?= .venv-ray
 RAY_BIN := $(RAY_VENV)/bin
