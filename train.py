@@ -20,6 +20,9 @@ normalised, ``manifest.json`` with the algorithm, env, wrappers, spaces and file
   weights were trained on exactly N steps; each built in a hidden folder and renamed. An
   off-policy algorithm's (SAC's) checkpoints and final bundle also hold its replay buffer
   (``replay_buffer.pkl``);
+* ``OUT/shield/`` — with a ``shield:`` block in the preset (MaskablePPO with a BRAKE index): the
+  final policy with a learned shield (``agents.shield``), fitted after training on episodes of
+  the final policy; ``summary.json`` records its wall time;
 * ``config.yml`` (``script: train.py``, the arguments and resolved hyperparameters),
   ``tb/`` TensorBoard logs, ``summary.json`` (steps, wall time, steps/s, seed).
 
@@ -87,6 +90,7 @@ EXTRA_KEYS = frozenset(
         "pretrain",
         "collect",
         "fit",
+        "shield",
     }
 )
 COLLECT_KEYS = frozenset({"horizon", "gamma", "oracle_mix", "terminal_per_step", "lookahead"})
@@ -420,6 +424,20 @@ def _check_extras(path: Path | str, hp: dict[str, Any], algo: str) -> None:
     _check_wrappers(path, hp, algo)
     _check_offline_blocks(path, hp, algo)
     _check_pretrain(path, hp)
+    if "shield" in hp:
+        _check_shield(path, hp, algo)
+
+
+def _check_shield(path: Path | str, hp: dict[str, Any], algo: str) -> None:
+    """``shield:`` (``agents.shield.SETTINGS``) needs a MaskablePPO grid with ``brake: true``."""
+    from agents.shield import check_settings
+
+    if algo != "maskable_ppo" or (hp.get("discrete") or {}).get("brake") is not True:
+        raise ValueError(
+            f"{path}: shield needs --algo maskable_ppo with discrete.brake: true (its action is "
+            "the grid's BRAKE index)"
+        )
+    hp["shield"] = check_settings(str(path), hp["shield"])
 
 
 def _check_wrappers(path: Path | str, hp: dict[str, Any], algo: str) -> None:
@@ -964,6 +982,11 @@ def _learn(
     runs.write_final(out, model, stats, manifest, _off_policy(str(args.algo)))
     summary = _summary(args, manifest, model, resumed_from, wall, int(hp["n_envs"]))
     summary["pretrain_wall_time_s"] = round(pretrain_s, 2)
+    if hp.get("shield"):
+        from agents.shield import fit_shield
+
+        report = fit_shield(out, out / runs.SHIELD_DIR, seed=int(args.seed or 0), **hp["shield"])
+        summary["shield_wall_time_s"] = round(float(report["wall_time_s"]), 2)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 

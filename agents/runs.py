@@ -13,6 +13,8 @@ and what a resume reads back.
   replay buffer (:data:`REPLAY_BUFFER`, SB3's ``save_replay_buffer``), each built in a hidden
   folder and renamed into place (:func:`write_checkpoint`, :func:`checkpoint_callback`);
   :func:`latest_good_checkpoint` picks the newest intact one to resume from.
+* ``shield/`` — with a preset's ``shield:`` block, the final policy with a learned shield
+  (``agents.shield.fit_shield``), written after the final bundle;
 * ``eval/evaluations.npz`` — :func:`restore_evaluations` loads an earlier run's history into a
   fresh SB3 ``EvalCallback`` so that a resume appends to it and replaces ``best/`` only with a
   better model than any the history records.
@@ -41,7 +43,7 @@ from typing import Any, TypeVar
 
 import yaml
 
-from agents.bundle import MANIFEST, MODEL, VECNORMALIZE, Bundle, read_bundle, write_bundle
+from agents.bundle import MANIFEST, MODEL, SHIELD, VECNORMALIZE, Bundle, read_bundle, write_bundle
 from agents.cli import check_creatable
 
 __all__ = [
@@ -49,6 +51,7 @@ __all__ = [
     "LOCK",
     "REPLAY_BUFFER",
     "SCRIPT",
+    "SHIELD_DIR",
     "best_callback",
     "check_kept_settings",
     "check_manifest_matches",
@@ -80,6 +83,8 @@ SCRIPT = "train.py"
 CONFIG = "config.yml"
 LOCK = ".train.lock"
 REPLAY_BUFFER = "replay_buffer.pkl"
+SHIELD_DIR = "shield"
+"""``OUT/shield/``: the final policy with a learned shield, when the preset has ``shield:``."""
 CONFIG_KEYS = ("script", "args", "hyperparams", "versions")
 _BUNDLE_FILES = (MODEL, VECNORMALIZE, MANIFEST, REPLAY_BUFFER)
 RUN_FILES = (*_BUNDLE_FILES, CONFIG, "summary.json", "pretrain.json", "fit.json")
@@ -88,6 +93,15 @@ RUN_CONTENT = {
     "checkpoints": ("step_*", ".step_*.tmp"),
     "best": (*_BUNDLE_FILES, *(f".{name}.tmp" for name in _BUNDLE_FILES)),
     "eval": ("evaluations.npz",),
+    SHIELD_DIR: (
+        MODEL,
+        VECNORMALIZE,
+        MANIFEST,
+        SHIELD,
+        "shield.json",
+        *(f".{name}.tmp" for name in (MODEL, VECNORMALIZE, MANIFEST)),
+        f".{SHIELD}.tmp.zip",
+    ),
     "tb": ("*_[0-9]*",),
 }
 """What train.py writes inside each of its sub-folders (glob patterns); each folder is removed

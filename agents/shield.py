@@ -42,7 +42,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SHIELD_SEED_BASE", "ShieldArgs", "build_shield", "main", "shield_seed"]
+__all__ = [
+    "SETTINGS",
+    "SHIELD_SEED_BASE",
+    "ShieldArgs",
+    "build_shield",
+    "check_settings",
+    "fit_shield",
+    "main",
+    "shield_seed",
+]
 
 SHIELD_SEED_BASE = 8 * 10**5
 """Labelling episode i of shield seed s is reset with ``8·10^5 + s·10^4 + i`` (``i < 10^4``):
@@ -94,6 +103,33 @@ class ShieldArgs:
             raise ValueError(f"--name must be a name (no '/', no leading '.'), got {self.name!r}")
 
 
+SETTINGS = ("episodes", "lookahead", "threshold", "epochs")
+"""The keys of a ``train.py`` preset's ``shield:`` block (the :class:`ShieldArgs` fields of the
+same names; the run's ``--seed`` is the shield's)."""
+
+
+def check_settings(where: str, settings: Any) -> dict[str, Any]:
+    """A preset's ``shield:`` block, checked as :class:`ShieldArgs` checks its flags; returns
+    the settings with every default filled in. One-line ``ValueError`` naming ``where``."""
+    if not isinstance(settings, dict):
+        raise ValueError(f"{where}: shield must be a mapping of {list(SETTINGS)}, got {settings!r}")
+    unknown = sorted(set(settings) - set(SETTINGS))
+    if unknown:
+        raise ValueError(f"{where}: unknown shield key(s) {unknown}; known {list(SETTINGS)}")
+    types = {"episodes": int, "lookahead": int, "threshold": float, "epochs": int}
+    for key, value in settings.items():
+        ok = isinstance(value, (int, float)) if types[key] is float else isinstance(value, int)
+        if isinstance(value, bool) or not ok:
+            raise ValueError(
+                f"{where}: shield.{key} must be a {types[key].__name__}, got {value!r}"
+            )
+    try:
+        args = ShieldArgs(model="-", out="-", **settings)
+    except ValueError as exc:
+        raise ValueError(f"{where}: shield: {exc}".replace("--", "")) from None
+    return {key: getattr(args, key) for key in SETTINGS}
+
+
 def _check_out(out: Path, overwrite: bool) -> None:
     """``out`` is new or empty, or (with ``overwrite``) holds a shield bundle and nothing else."""
     from agents.bundle import MANIFEST, MODEL, SHIELD, VECNORMALIZE
@@ -115,7 +151,7 @@ def _check_out(out: Path, overwrite: bool) -> None:
         raise ValueError(f"--overwrite: {out} is left alone, {why}")
 
 
-def _base_designator(args: ShieldArgs) -> tuple[Any, Any, Any]:
+def _base_designator(model: str | Path) -> tuple[Any, Any, Any]:
     """The base bundle, an env made as it was trained, and its designator; refuses a bundle
     without a BRAKE index or that already has a shield."""
     import gymnasium as gym
@@ -124,13 +160,13 @@ def _base_designator(args: ShieldArgs) -> tuple[Any, Any, Any]:
     from agents.bundle import read_bundle
     from agents.learned import load_policy
 
-    bundle = read_bundle(str(args.model))
+    bundle = read_bundle(model)
     wrappers = bundle.manifest["wrappers"]
     if wrappers.get("shield") is not None:
-        raise ValueError(f"--model {args.model} already has a shield")
+        raise ValueError(f"--model {model} already has a shield")
     if (wrappers.get("discrete") or {}).get("brake") is not True:
         raise ValueError(
-            f"--model {args.model} is not a discrete policy with brake: true (the shield's "
+            f"--model {model} is not a discrete policy with brake: true (the shield's "
             "action is the grid's BRAKE index)"
         )
     env = gym.make(bundle.manifest["env_id"], **bundle.manifest["env_kwargs"])
@@ -138,7 +174,26 @@ def _base_designator(args: ShieldArgs) -> tuple[Any, Any, Any]:
 
 
 def build_shield(args: ShieldArgs) -> dict[str, Any]:
-    """Label, fit and write the shielded bundle of the module docstring; returns the report."""
+    """``python -m agents.shield``: check ``--out``, then :func:`fit_shield`."""
+    out = Path(str(args.out))
+    _check_out(out, args.overwrite)
+    settings = {key: getattr(args, key) for key in SETTINGS}
+    return fit_shield(str(args.model), out, seed=args.seed, name=args.name, **settings)
+
+
+def fit_shield(
+    model: str | Path,
+    out: Path,
+    *,
+    seed: int,
+    episodes: int,
+    lookahead: int,
+    threshold: float,
+    epochs: int,
+    name: str | None = None,
+) -> dict[str, Any]:
+    """Label, fit and write the shielded bundle of the module docstring into ``out`` (its files
+    are replaced); returns the report, also written to ``out/shield.json``."""
     import numpy as np
     import torch as th
 
@@ -146,24 +201,22 @@ def build_shield(args: ShieldArgs) -> dict[str, Any]:
     from agents.cli import package_versions
     from agents.safety_critic import RiskLabels, RiskModel, collect_risk_labels, fit_risk
 
-    out = Path(str(args.out))
-    _check_out(out, args.overwrite)
-    bundle, env, base = _base_designator(args)
+    bundle, env, base = _base_designator(model)
     threads = th.get_num_threads()
     th.set_num_threads(1)
     try:
         start = time.perf_counter()
         parts = [
             collect_risk_labels(
-                env, base, episodes=1, seed0=shield_seed(args.seed, i), lookahead=args.lookahead
+                env, base, episodes=1, seed0=shield_seed(seed, i), lookahead=lookahead
             )
-            for i in range(args.episodes)
+            for i in range(episodes)
         ]
         data = RiskLabels(
             np.concatenate([p.obs for p in parts]), np.concatenate([p.labels for p in parts])
         )
-        risk = RiskModel(env.observation_space, seed=args.seed)
-        history = fit_risk(risk, data, epochs=args.epochs, seed=args.seed)
+        risk = RiskModel(env.observation_space, seed=seed)
+        history = fit_risk(risk, data, epochs=epochs, seed=seed)
         wall = time.perf_counter() - start
     finally:
         th.set_num_threads(threads)
@@ -171,13 +224,13 @@ def build_shield(args: ShieldArgs) -> dict[str, Any]:
     m = bundle.manifest
     manifest = {k: v for k, v in m.items() if k not in ("format", "normalize", "num_timesteps",
                                                         "files", "manifest_sha256")}  # fmt: skip
-    manifest["designator"] = args.name or f"{m['designator']}_shield"
+    manifest["designator"] = name or f"{m['designator']}_shield"
     manifest["wrappers"] = {
         **m["wrappers"],
         "shield": {
-            "threshold": args.threshold,
-            "lookahead": args.lookahead,
-            "episodes": args.episodes,
+            "threshold": threshold,
+            "lookahead": lookahead,
+            "episodes": episodes,
             "base": bundle.content_hash,
         },
     }
@@ -190,7 +243,13 @@ def build_shield(args: ShieldArgs) -> dict[str, Any]:
         "validation_auc": history["validation_auc"],
         "wall_time_s": wall,
         "versions": package_versions("gymnasium", "stable_baselines3", "torch"),
-        "args": vars(args),
+        "settings": {
+            "seed": seed,
+            "episodes": episodes,
+            "lookahead": lookahead,
+            "threshold": threshold,
+            "epochs": epochs,
+        },
         "history": history,
     }
     (out / REPORT).write_text(json.dumps(report, indent=2, default=float))

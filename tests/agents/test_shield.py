@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import json
 import shutil
+import zipfile
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
-from _scripts import ROOT, main_error
+from _scripts import ROOT, TINY, assert_one_line_error, main_error, run_script
 
 import trajext_gym  # noqa: F401
 from agents.bundle import MANIFEST, SHIELD, check_manifest, read_bundle
@@ -150,3 +151,57 @@ def test_labelling_seeds_meet_no_other_seed_range() -> None:
     assert EVAL_CALLBACK_SEED_BASE + 49 * 10**3 < first
     assert last < eval_seed(0, 0)
     assert len({shield_seed(s, i) for s in range(10) for i in (0, 9_999)}) == 20
+
+
+# -- the shield as the last stage of a train.py run ---------------------------------------------
+
+GRID = "  discrete: {n_directions: 4, radii: [0.5], include_none: true, brake: true}\n"
+TINY_MASKABLE = TINY.replace("  eval_freq: 128\n  eval_episodes: 1\n", "  eval_freq: 0\n") + GRID
+
+
+def test_a_preset_with_a_shield_writes_the_shielded_final_policy(tmp_path: Path) -> None:
+    preset = tmp_path / "maskable_ppo_s.yml"
+    preset.write_text(TINY_MASKABLE + "  shield: {episodes: 2, epochs: 1}\n")
+    out = tmp_path / "run"
+    proc = run_script("train.py", "--hyperparams", str(preset), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    shielded, final = read_bundle(out / "shield"), read_bundle(out)
+    assert shielded.manifest["wrappers"]["shield"]["base"] == final.content_hash
+    assert shielded.manifest["wrappers"]["shield"]["threshold"] == 0.015  # the default
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["shield_wall_time_s"] > 0
+    # the stage is agents.shield on the final bundle: the CLI fits the very same risk model
+    again = tmp_path / "again"
+    build_shield(ShieldArgs(model=str(out), out=str(again), episodes=2, epochs=1))
+    weights = [zipfile.ZipFile(d / SHIELD).read("weights.pt") for d in (out / "shield", again)]
+    assert weights[0] == weights[1]
+    preset.write_text(TINY_MASKABLE)  # the same run without a shield, over the old one
+    proc = run_script("train.py", "--hyperparams", str(preset), "--out", str(out), "--overwrite")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert not (out / "shield").exists()
+
+
+@pytest.mark.parametrize(
+    "extra, needle",
+    [
+        ("  shield: {episodes: 2, nope: 1}\n", "unknown shield key(s) ['nope']"),
+        ("  shield: {threshold: 2.0}\n", "threshold must be in (0, 1)"),
+        ("  shield: {episodes: true}\n", "shield.episodes must be a int"),
+        ("  shield: [1]\n", "shield must be a mapping"),
+    ],
+)
+def test_bad_shield_blocks_are_one_line_errors_before_any_work(
+    tmp_path: Path, extra: str, needle: str
+) -> None:
+    preset = tmp_path / "maskable_ppo_s.yml"
+    preset.write_text(TINY_MASKABLE + extra)
+    proc = run_script("train.py", "--hyperparams", str(preset), "--out", str(tmp_path / "o"))
+    assert needle in assert_one_line_error(proc, "shield")
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_shield_needs_a_brake_in_the_preset(tmp_path: Path) -> None:
+    preset = tmp_path / "maskable_ppo_s.yml"
+    preset.write_text(TINY_MASKABLE.replace("brake: true", "brake: false") + "  shield: {}\n")
+    proc = run_script("train.py", "--hyperparams", str(preset), "--out", str(tmp_path / "o"))
+    assert_one_line_error(proc, "shield needs --algo maskable_ppo with discrete.brake: true")
