@@ -6,7 +6,9 @@ Example::
 
 ``--algo`` is ``ppo``, ``sac`` or ``maskable_ppo`` (``agents.learned.ALGORITHMS``).
 Hyperparameters come from a YAML file under ``agents/hyperparams/`` (default: the one named after
-the algorithm; ``--hyperparams NAME`` → ``agents/hyperparams/NAME.yml``; a path also works),
+the algorithm, and with neither flag ``maskable_ppo_brake_fast``: MaskablePPO with a BRAKE for
+1M steps plus a learned shield in ``OUT/shield/``, about 10 minutes on 2 cores; ``--hyperparams
+NAME`` → ``agents/hyperparams/NAME.yml``; a path also works),
 RL-Zoo style: the ``default`` block, then the block named after ``--env`` overriding it. Every key
 is checked against the algorithm's constructor (name and type) before any work is done. CLI
 ``--timesteps`` / ``--n-envs`` / ``--normalize`` override the preset.
@@ -70,6 +72,9 @@ from agents.cli import (
 )
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "agents" / "hyperparams"
+DEFAULT_PRESET = "maskable_ppo_brake_fast"
+"""The preset of a run given neither ``--algo`` nor ``--hyperparams``: from scratch in about 10
+minutes on 2 cores, a policy with a learned shield that beats pursuit (``docs/results``)."""
 ALGOS = ("ppo", "sac", "maskable_ppo", "fitted_q", "safety_critic")
 OFFLINE_ALGOS = ("fitted_q", "safety_critic")
 """Algorithms fitted by supervised learning on collected episodes (no SB3 learning loop)."""
@@ -134,7 +139,7 @@ class TrainArgs:
         default=None,
         metadata={
             "help": "algorithm (default: the preset name's prefix, e.g. maskable_ppo_x -> "
-            "maskable_ppo, else ppo)",
+            "maskable_ppo, else ppo; with no --hyperparams either: maskable_ppo)",
             "choices": list(ALGOS),
         },
     )
@@ -147,11 +152,12 @@ class TrainArgs:
     seed: int | None = field(
         default=None, metadata={"help": "run seed: env rank r gets seed+r (default: 0)"}
     )
-    out: str = field(default="runs/ppo", metadata={"help": "output directory"})
+    out: str = field(default="runs/train", metadata={"help": "output directory"})
     hyperparams: str | None = field(
         default=None,
         metadata={
-            "help": "preset name under agents/hyperparams/ or a YAML path (default: --algo's)"
+            "help": "preset name under agents/hyperparams/ or a YAML path (default: --algo's; "
+            f"with no --algo either: {DEFAULT_PRESET})"
         },
     )
     name: str | None = field(
@@ -206,8 +212,10 @@ class TrainArgs:
             return  # algo, preset and seed are the saved run's (prepare checks any given here)
         if self.seed is None:
             self.seed = 0
+        if self.algo is None and self.hyperparams is None:
+            self.hyperparams = DEFAULT_PRESET
         if self.algo is None:
-            stem = Path(self.hyperparams).stem if self.hyperparams else "ppo"
+            stem = Path(str(self.hyperparams)).stem
             prefixes = [a for a in ALGOS if stem == a or stem.startswith(a + "_")]
             self.algo = max(prefixes, key=len) if prefixes else "ppo"
         if self.hyperparams is None:

@@ -11,7 +11,7 @@ commit)'s ``trajext_gym`` and ``agents`` are exported (``git archive``) into
 names (``trajext_gym_base``, ``agents_base``: their imports of each
 other renamed), beside this tree's. Both build the same VecEnv:
 
-- ``training`` (default): what SB3 PPO's default preset steps, as ``train.make_envs`` builds it
+- ``training`` (default): what SB3 PPO's ``ppo`` preset steps, as ``train.make_envs`` builds it
   for the native vector env (``agents/hyperparams/ppo.yml`` of this tree resolved for the id:
   its env kwargs, the residual on pursuit, the rejection penalty, the Monitor bookkeeping,
   VecNormalize), stepped with fixed Gaussian policy outputs of the initial ``log_std``;

@@ -16,7 +16,7 @@ step (core, world, envs), of the env layer around them and of gymnasium's wrappe
 (``make_vec(..., vectorization_mode="vector_entry_point")``) against N single envs in
 ``SyncVectorEnv`` and Gymnasium's ``CartPoleVectorEnv``, at each ``--num-envs`` N, with the
 ratios to one single env measured in the same run. ``--ppo`` measures SB3 PPO training fps
-with the default preset (agents/hyperparams/ppo.yml: its hyperparameters, wrappers and
+with the ``ppo`` preset (agents/hyperparams/ppo.yml: its hyperparameters, wrappers and
 VecNormalize) on the native VecEnv (train.py's default) and on DummyVecEnv, and on CartPole-v1
 with the same hyperparameters (``torch.set_num_threads(1)``, no evaluation callbacks; fps per
 second of the process's CPU time, the configs interleaved over ``--repeats`` rounds); its last
@@ -452,7 +452,7 @@ def _replay_vec_env(venv: Any, steps: int, seed: int) -> Any:
 def ppo_fps(
     timesteps: int, repeats: int = 2, env_id: str = "TrajExt/LeaderFollow-v0", seed: int = 0
 ) -> None:
-    """SB3 PPO fps with the default preset: native VecEnv vs DummyVecEnv vs CartPole-v1, and
+    """SB3 PPO fps with the ``ppo`` preset: native VecEnv vs DummyVecEnv vs CartPole-v1, and
     the ceiling: the native VecEnv's transitions replayed at next to no cost."""
     import torch
     from stable_baselines3 import PPO

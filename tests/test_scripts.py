@@ -217,8 +217,12 @@ def test_hyperparams_merge_env_block_and_reject_unknown_keys(tmp_path: Path) -> 
         path.write_text(f"default:\n  rejection_penalty: {bad}\n")
         with pytest.raises(ValueError, match="rejection_penalty must be a number >= 0"):
             resolve_hyperparams(path, ENV_ID, "ppo")
-    from train import TrainArgs
+    from train import DEFAULT_PRESET, TrainArgs
 
+    # with neither flag, the preset that beats pursuit from scratch; --algo alone keeps its own
+    assert (TrainArgs().algo, TrainArgs().hyperparams) == ("maskable_ppo", DEFAULT_PRESET)
+    assert TrainArgs(algo="ppo").hyperparams == "ppo"
+    assert TrainArgs(hyperparams="sac").algo == "sac"
     shipped = sorted((ROOT / "agents" / "hyperparams").glob("*.yml"))
     assert len(shipped) >= 3
     for preset in shipped:  # the shipped presets resolve for every id, for their algorithm
