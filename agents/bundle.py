@@ -291,6 +291,7 @@ def make_manifest(
             "residual": wrappers.get("residual") or None,
             "discrete": wrappers.get("discrete") or None,
             "rejection_penalty": float(wrappers.get("rejection_penalty") or 0.0),
+            **({"polar": dict(wrappers["polar"])} if wrappers.get("polar") else {}),
         },
         "observation_space": space_dict(policy_spaces.observation_space),
         "action_space": space_dict(policy_spaces.action_space),
@@ -380,6 +381,7 @@ def _read_manifest(manifest_path: Path) -> dict[str, Any]:
 _HEX64 = re.compile(r"[0-9a-f]{64}")
 RESIDUAL_KEYS = ("base", "scale")
 DISCRETE_KEYS = ("base", "n_directions", "radii", "include_none", "brake")
+POLAR_KEYS = ("n_directions", "radii", "mode", "brake_threshold")
 
 
 def _bad(where: str, field: str, want: str, got: Any) -> ValueError:
@@ -491,7 +493,9 @@ def _check_wrappers(where: str, w: Any, action_type: str) -> None:
     """``{residual, discrete, rejection_penalty, shield?}``: residual null or ``{base?, scale?}``,
     discrete null or ``DiscreteWaypoints`` / ``ResidualWaypointChoice`` settings, penalty >= 0,
     shield (:func:`_check_shield`) only on a grid with a BRAKE index."""
-    _check_keys(where, "wrappers", w, ("residual", "discrete", "rejection_penalty"), ("shield",))
+    _check_keys(
+        where, "wrappers", w, ("residual", "discrete", "rejection_penalty"), ("shield", "polar")
+    )
     residual, discrete, penalty = w["residual"], w["discrete"], w["rejection_penalty"]
     if not (_is_real(penalty) and penalty >= 0):
         raise _bad(where, "wrappers.rejection_penalty", "a number >= 0", penalty)
@@ -526,15 +530,37 @@ def _check_wrappers(where: str, w: Any, action_type: str) -> None:
             f"{'set' if discrete is not None else 'null'} (a grid policy acts in Discrete)"
         )
     if w.get("shield") is not None:
-        _check_shield(where, w["shield"], discrete)
+        _check_shield(where, w["shield"], discrete, w.get("polar"))
+    if "polar" in w:
+        _check_polar(where, w["polar"], residual is not None or discrete is not None, action_type)
+
+
+def _check_polar(where: str, polar: Any, other: bool, action_type: str) -> None:
+    """``{n_directions?, radii?, mode?, brake_threshold?}`` of ``trajext_gym.envs.PolarWaypoints``, alone, in a Box."""
+    _check_keys(where, "wrappers.polar", polar, (), POLAR_KEYS)
+    radii = polar.get("radii", [1.0])
+    if not _is_int(polar.get("n_directions", 2)):
+        raise _bad(where, "wrappers.polar.n_directions", "an int", polar["n_directions"])
+    if not (isinstance(radii, list) and radii and all(_is_real(r) for r in radii)):
+        raise _bad(where, "wrappers.polar.radii", "a non-empty list of numbers", radii)
+    threshold = polar.get("brake_threshold", 0.0)
+    if not (_is_real(threshold) and -1.0 <= threshold < 1.0):
+        raise _bad(where, "wrappers.polar.brake_threshold", "a number in [-1, 1)", threshold)
+    if polar.get("mode", "scaled") not in ("scaled", "nearest"):
+        raise _bad(where, "wrappers.polar.mode", "scaled or nearest", polar["mode"])
+    if other:
+        raise ValueError(f"{where}: manifest wrappers.polar excludes .residual and .discrete")
+    if action_type != "Box":
+        raise ValueError(f"{where}: manifest wrappers.polar needs a Box action_space")
 
 
 SHIELD_KEYS = ("threshold", "lookahead", "episodes", "base")
 
 
-def _check_shield(where: str, shield: Any, discrete: Any) -> None:
+def _check_shield(where: str, shield: Any, discrete: Any, polar: Any) -> None:
     """``{threshold in (0, 1), lookahead >= 1, episodes >= 1, base: the shielded bundle's content
-    hash}``, on a grid with ``brake: true`` (the shield's action is the BRAKE index)."""
+    hash}``, on a policy with a BRAKE of its own (the shield's action): a grid with ``brake:
+    true`` or a ``polar`` action."""
     _check_keys(where, "wrappers.shield", shield, SHIELD_KEYS)
     threshold, lookahead, episodes = shield["threshold"], shield["lookahead"], shield["episodes"]
     if not (_is_real(threshold) and 0 < threshold < 1):
@@ -544,8 +570,11 @@ def _check_shield(where: str, shield: Any, discrete: Any) -> None:
             raise _bad(where, f"wrappers.shield.{key}", "an int >= 1", value)
     if not (isinstance(shield["base"], str) and _HEX64.fullmatch(shield["base"])):
         raise _bad(where, "wrappers.shield.base", "a hex SHA-256", shield["base"])
-    if discrete is None or discrete.get("brake") is not True:
-        raise ValueError(f"{where}: manifest wrappers.shield needs wrappers.discrete.brake: true")
+    if polar is None and (discrete is None or discrete.get("brake") is not True):
+        raise ValueError(
+            f"{where}: manifest wrappers.shield needs wrappers.discrete.brake: true or "
+            "wrappers.polar"
+        )
 
 
 def _check_env(where: str, env_kwargs: Any, env_config: Any) -> None:

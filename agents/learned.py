@@ -6,6 +6,7 @@ training-time wrappers made it), checks that the env matches what the policy was
 and returns an :class:`SB3Designator` that reproduces the training-time action pipeline: a plain
 policy, a residual on an observation-only heuristic (:class:`ResidualActionWrapper`), or a
 masked discrete choice over the waypoint grid (``trajext_gym.envs.wrappers.DiscreteWaypoints``),
+a continuous BRAKE-or-GO action mapped into the accepted waypoints (``PolarWaypoints``),
 with, when the bundle has one, a learned shield that takes the grid's BRAKE index when its risk
 model says contact is near (``agents.shield``). The policy sees the observation only; a discrete
 policy's mask comes from the env's what-if check.
@@ -24,7 +25,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from agents._kernels import residual_clip
 from agents.base import BaseDesignator
-from trajext_gym.envs.wrappers import DiscreteWaypoints
+from trajext_gym.envs.wrappers import DiscreteWaypoints, PolarWaypoints
 
 __all__ = [
     "ALGORITHMS",
@@ -146,10 +147,11 @@ class ResidualWaypointChoice(DiscreteWaypoints):
         self.base = make_designator(base, env)
         if self.base.uses_env:
             raise ValueError(f"discrete base {base!r} uses the what-if query; need obs-only")
-        super().__init__(env, n_directions=n_directions, radii=radii, include_none=include_none)
+        # (recorded before DiscreteWaypoints.__init__: the first recording is the one kept)
         gym.utils.RecordConstructorArgs.__init__(
             self, base=base, n_directions=n_directions, radii=radii, include_none=include_none
         )
+        super().__init__(env, n_directions=n_directions, radii=radii, include_none=include_none)
         self.base_name = base
         fixed = self._grid64
         start = 1 if self.include_none else 0
@@ -222,12 +224,13 @@ class RejectionPenaltyWrapper(gym.Wrapper):
 class TrainingWrapper:
     """``make_vec_env`` ``wrapper_class`` of ``train.py``: the training-time wrappers of a run.
 
-    ``TrainingWrapper(residual=..., discrete=..., rejection_penalty=x)(env)`` applies, inside
-    out: :class:`ResidualActionWrapper` (``residual={base, scale}``) or the masked discrete grid
-    (``discrete={n_directions, radii, include_none}``, ``trajext_gym.envs.wrappers
-    .DiscreteWaypoints``), then :class:`RejectionPenaltyWrapper` when ``rejection_penalty > 0``
-    (outermost, so the shaping sees the executed action's outcome). Residual and discrete exclude
-    each other. A bundle's manifest stores these settings; :func:`load_policy` reapplies them.
+    ``TrainingWrapper(residual=..., discrete=..., rejection_penalty=x, polar=...)(env)``
+    applies, inside out: :class:`ResidualActionWrapper` (``residual={base, scale}``), the masked
+    discrete grid (``discrete={n_directions, radii, include_none, brake}``,
+    ``trajext_gym.envs.wrappers.DiscreteWaypoints``) or the continuous BRAKE-or-GO action
+    (``polar={n_directions, radii}``, ``trajext_gym.envs.wrappers.PolarWaypoints``), then
+    :class:`RejectionPenaltyWrapper` when ``rejection_penalty > 0`` (outermost, so the shaping
+    sees the executed action's outcome). The three action wrappers exclude each other. A bundle's manifest stores these settings; :func:`load_policy` reapplies them.
     """
 
     def __init__(
@@ -235,11 +238,13 @@ class TrainingWrapper:
         residual: dict[str, Any] | None = None,
         rejection_penalty: float = 0.0,
         discrete: dict[str, Any] | None = None,
+        polar: dict[str, Any] | None = None,
     ) -> None:
-        if residual and discrete:
-            raise ValueError("residual and discrete exclude each other")
+        if sum(bool(x) for x in (residual, discrete, polar)) > 1:
+            raise ValueError("residual, discrete and polar exclude each other")
         self.residual = dict(residual) if residual else None
         self.discrete = dict(discrete) if discrete else None
+        self.polar = dict(polar) if polar else None
         self.rejection_penalty = float(rejection_penalty)
 
     def __call__(self, env: gym.Env) -> gym.Env:
@@ -247,6 +252,8 @@ class TrainingWrapper:
             env = ResidualActionWrapper(env, **self.residual)
         if self.discrete is not None:
             env = discrete_wrapper(env, **self.discrete)
+        if self.polar is not None:
+            env = PolarWaypoints(env, **self.polar)
         if self.rejection_penalty > 0:
             env = RejectionPenaltyWrapper(env, self.rejection_penalty)
         return env
@@ -288,10 +295,12 @@ class SB3Designator(BaseDesignator):
             observation-only designator (:class:`ResidualActionWrapper`).
         discrete: the ``DiscreteWaypoints`` settings when the policy chooses among a masked grid
             of waypoints (the mask is the env's batched what-if check, as in training).
+        polar: the ``PolarWaypoints`` settings when the policy's continuous action is BRAKE or a
+            GO mapped into the accepted waypoints (the env's what-if check, as in training).
         shield: a risk model (``agents.safety_critic.RiskModel``) and its threshold: when the
-            predicted risk of the raw observation exceeds the threshold, the designator takes the
-            grid's BRAKE index instead of asking the policy (``agents.shield``); the grid needs
-            ``brake=True``.
+            predicted risk of the raw observation exceeds the threshold, the designator brakes
+            instead of asking the policy (``agents.shield``): the grid's BRAKE index (the grid
+            needs ``brake=True``) or the polar action's brake.
         deterministic: act with the policy's mode instead of sampling.
         name: the designator's table name.
     """
@@ -307,8 +316,10 @@ class SB3Designator(BaseDesignator):
         residual: dict[str, Any] | None = None,
         discrete: dict[str, Any] | None = None,
         shield: tuple[Any, float] | None = None,
+        polar: dict[str, Any] | None = None,
     ) -> None:
         super().__init__(env.action_space)
+        self.polar = PolarWaypoints(env, **polar) if polar else None
         self.residual_base: Any = None
         self.residual_scale = 0.0
         self.grid: Any = None
@@ -319,13 +330,20 @@ class SB3Designator(BaseDesignator):
             self.residual_scale = float(residual.get("scale", 0.5))
         if discrete:
             self.grid = discrete_wrapper(env, **discrete)
-        if shield is not None and getattr(self.grid, "brake_index", None) is None:
-            raise ValueError("a shield needs a discrete grid with brake=True (its BRAKE index)")
+        if (
+            shield is not None
+            and self.polar is None
+            and getattr(self.grid, "brake_index", None) is None
+        ):
+            raise ValueError(
+                "a shield needs a BRAKE of the policy's own: a discrete grid with brake=True or "
+                "a polar action"
+            )
         self.shield = shield
         if vecnormalize is not None:
             vecnormalize.training = False
             vecnormalize.norm_reward = False
-        self.uses_env = self.grid is not None
+        self.uses_env = self.grid is not None or self.polar is not None
         self.model = model
         self.vecnormalize = vecnormalize
         self.deterministic = deterministic
@@ -348,6 +366,14 @@ class SB3Designator(BaseDesignator):
                 i = int(np.asarray(index).reshape(-1)[0])
             self.last_brake = i == self.grid.brake_index
             return self.grid.action_for(i, masks)
+        if self.polar is not None:
+            if self.shield is not None and self.shield[0].risk(obs)[0] > self.shield[1]:
+                action = np.ones(3, dtype=np.float32)  # the gate at its top: BRAKE
+            else:
+                action, _ = self.model.predict(x, deterministic=self.deterministic)
+            wp = self.polar.action_on(np.asarray(action).reshape(-1), self._require_env(env))
+            self.last_brake = self.polar.last_brake
+            return wp
         action, _ = self.model.predict(x, deterministic=self.deterministic)
         a = np.asarray(action, dtype=np.float32).reshape(self.action_space.shape)
         if self.residual_base is not None:
@@ -433,4 +459,5 @@ def load_policy(
         residual=wrappers.get("residual"),
         discrete=wrappers.get("discrete"),
         shield=shield,
+        polar=wrappers.get("polar"),
     )

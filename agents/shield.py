@@ -1,5 +1,5 @@
-"""A learned shield for a discrete policy with a BRAKE index: brake where the policy's own episodes
-say contact with the leader is near.
+"""A learned shield for a policy with a BRAKE of its own: brake where the policy's own episodes say
+contact with the leader is near.
 
 A MaskablePPO policy over the waypoint grid with a BRAKE of its own (``maskable_ppo_brake``)
 follows the leader closely and runs into it more often than pursuit. Restored from snapshots,
@@ -18,7 +18,9 @@ Recovery RL's safety critic (Thananjeyan et al., 2021) hands control to a recove
    manifest whose ``wrappers.shield`` holds the threshold, the lookahead, the number of labelled
    episodes and the base bundle's content hash. ``agents.learned.load_policy`` loads it as one
    designator that takes BRAKE when the predicted risk exceeds the threshold and asks the policy
-   otherwise: two networks, no heuristic at decision time.
+   otherwise: two networks, no heuristic at decision time. BRAKE is the grid's BRAKE index
+   (``trajext_gym.envs.DiscreteWaypoints(brake=True)``, MaskablePPO) or the brake of the
+   continuous ``trajext_gym.envs.PolarWaypoints`` action (PPO, SAC): the same env action.
 
 Command line (checks every input before it plays an episode)::
 
@@ -164,10 +166,10 @@ def _base_designator(model: str | Path) -> tuple[Any, Any, Any]:
     wrappers = bundle.manifest["wrappers"]
     if wrappers.get("shield") is not None:
         raise ValueError(f"--model {model} already has a shield")
-    if (wrappers.get("discrete") or {}).get("brake") is not True:
+    if (wrappers.get("discrete") or {}).get("brake") is not True and not wrappers.get("polar"):
         raise ValueError(
-            f"--model {model} is not a discrete policy with brake: true (the shield's "
-            "action is the grid's BRAKE index)"
+            f"--model {model} has no BRAKE of its own (the shield's action): it needs a "
+            "discrete grid with brake: true or a polar action"
         )
     env = gym.make(bundle.manifest["env_id"], **bundle.manifest["env_kwargs"])
     return bundle, env, load_policy(bundle.location, env)

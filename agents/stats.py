@@ -19,7 +19,9 @@ Public API (all results JSON-ready: ``to_dict()`` on the dataclasses, plain ``di
 * :func:`aggregate_over_seeds` — per-seed means, mean and IQM with CIs (rliable's estimators);
 * :func:`probability_of_improvement` — rliable's P(X > Y) on paired episodes, with a CI;
 * :func:`learning_curves` / :func:`plot_learning_curves` — SB3 ``EvalCallback`` logs of several
-  training seeds, aligned on common timesteps, mean and a Student-t CI across seeds.
+  training seeds, aligned on common timesteps, mean and a Student-t CI across seeds;
+* :func:`t_quantile` — Student's t critical value, the one behind every t-interval of the
+  project (these learning curves and ``agents.evaluation``'s per-designator means).
 
 What the bootstrap resamples (``scheme="two-way"``, the default everywhere). Two sources of
 chance are in a benchmark number: *which episodes* were drawn (a level is a distribution of
@@ -89,6 +91,7 @@ __all__ = [
     "paired_difference",
     "plot_learning_curves",
     "probability_of_improvement",
+    "t_quantile",
 ]
 
 Scheme = Literal["two-way", "rliable"]
@@ -505,13 +508,25 @@ def _read_evaluations(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | 
     return steps, results, lengths
 
 
+def t_quantile(df: int, confidence: float = 0.95) -> float:
+    """The two-sided critical value of Student's t with ``df`` degrees of freedom: its
+    ``0.5 + confidence / 2`` quantile (``scipy.stats.t.ppf``; 0.975 for a 95% interval).
+
+    Raises:
+        ValueError: ``df < 1``.
+    """
+    if df < 1:
+        raise ValueError(f"df must be >= 1, got {df}")
+    return float(scipy.stats.t.ppf(0.5 + confidence / 2.0, df))
+
+
 def _mean_t_ci(values: np.ndarray, confidence: float) -> tuple[np.ndarray, np.ndarray | None]:
     """Mean over axis 0 and a Student-t half width (``None`` with a single row)."""
     mean = values.mean(axis=0)
     k = values.shape[0]
     if k < 2:
         return mean, None
-    half = scipy.stats.t.ppf(0.5 + confidence / 2.0, df=k - 1) * values.std(axis=0, ddof=1)
+    half = t_quantile(k - 1, confidence) * values.std(axis=0, ddof=1)
     return mean, half / math.sqrt(k)
 
 

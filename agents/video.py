@@ -72,7 +72,7 @@ def record_episode(env: Any, designator: Any, seed: int, max_steps: int | None =
     Args:
         env: a ``gymnasium.make(..., render_mode="rgb_array")`` environment.
         designator: a :class:`agents.base.Designator` (registered or ``load_policy``); reseeded
-            with ``seed`` as in ``evaluate.run_episode``.
+            with ``seed`` as in ``agents.evaluation.run_episode``.
         seed: reset seed.
         max_steps: stop after this many steps (None: at the episode's end).
 

@@ -11,10 +11,10 @@ commit)'s ``trajext_gym`` and ``agents`` are exported (``git archive``) into
 names (``trajext_gym_base``, ``agents_base``: their imports of each
 other renamed), beside this tree's. Both build the same VecEnv:
 
-- ``training`` (default): what SB3 PPO's ``ppo`` preset steps, as ``train.make_envs`` builds it
-  for the native vector env (``agents/hyperparams/ppo.yml`` of this tree resolved for the id:
-  its env kwargs, the residual on pursuit, the rejection penalty, the Monitor bookkeeping,
-  VecNormalize), stepped with fixed Gaussian policy outputs of the initial ``log_std``;
+- ``training`` (default): what SB3 PPO's ``ppo`` preset steps, as ``agents.training.make_envs``
+  builds it for the native vector env (``agents/hyperparams/ppo.yml`` of this tree resolved for
+  the id: its env kwargs, the residual on pursuit, the rejection penalty, the Monitor
+  bookkeeping, VecNormalize), stepped with fixed Gaussian policy outputs of the initial ``log_std``;
 - ``vector``: the native vector env alone (``SAME_STEP`` autoreset, the id's time limit), with
   uniform random actions.
 
@@ -110,7 +110,7 @@ def build(stack: str, env_id: str, n: int, suffix: str) -> tuple[Any, Any]:
         return venv, step_vector
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from train import _vecnormalize_kwargs, preset_path, resolve_hyperparams
+    from agents.training import preset_path, resolve_hyperparams, vecnormalize_kwargs
 
     vec_env = importlib.import_module(f"agents{suffix}.vec_env")
     hp = resolve_hyperparams(preset_path("ppo"), env_id, "ppo")
@@ -125,7 +125,7 @@ def build(stack: str, env_id: str, n: int, suffix: str) -> tuple[Any, Any]:
     if hp.get("residual"):
         out = vec_env.ResidualVecWrapper(out, native.envs[0], **dict(hp["residual"]))
     out.seed(0)
-    vn = _vecnormalize_kwargs(hp)
+    vn = vecnormalize_kwargs(hp)
     venv = VecNormalize(out, **vn) if vn is not None else out
     venv.reset()
 
@@ -144,7 +144,7 @@ def actions_for(stack: str, env_id: str, n: int, count: int) -> np.ndarray:
     dim = gym.make(env_id).action_space.shape[0]
     if stack == "vector":
         return rng.uniform(-1.0, 1.0, (count, n, dim)).astype(np.float32)
-    from train import preset_path, resolve_hyperparams
+    from agents.training import preset_path, resolve_hyperparams
 
     hp = resolve_hyperparams(preset_path("ppo"), env_id, "ppo")
     std = math.exp(float(hp.get("policy_kwargs", {}).get("log_std_init", 0.0)))

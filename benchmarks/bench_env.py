@@ -2,7 +2,7 @@
 
     python benchmarks/bench_env.py [--steps 3000] [--repeats 3] [--profile] [--calibrate]
                                    [--breakdown] [--vector [--num-envs 8 64]]
-                                   [--ppo [--ppo-steps 8192]]
+                                   [--ppo [--ppo-steps 8192]] [--interfaces]
 
 Actions are pre-sampled (``Box.sample`` costs more than a CartPole step). Every figure is the
 median over ``--repeats`` runs (the machine is shared: timings are noisy). Envs are created with
@@ -21,7 +21,12 @@ VecNormalize) on the native VecEnv (train.py's default) and on DummyVecEnv, and 
 with the same hyperparameters (``torch.set_num_threads(1)``, no evaluation callbacks; fps per
 second of the process's CPU time, the configs interleaved over ``--repeats`` rounds); its last
 row is the ceiling: PPO on the native VecEnv's recorded transitions replayed at next to no cost
-(the fps no speed-up of the env can pass).
+(the fps no speed-up of the env can pass). ``--interfaces`` measures the cost of the designation
+interfaces on LeaderFollow-v0: steps/s of the paper's Box action (random actions), of the masked
+grid with BRAKE (``DiscreteWaypoints``, 16 directions x 4 radii: a random index among the masked-in
+ones, so one batched mask per step) and of ``PolarWaypoints`` in both modes (random Box(3)
+actions: the mask plus one check of the chosen waypoint), with the ratio to the Box action
+measured in the same run.
 """
 
 from __future__ import annotations
@@ -459,7 +464,13 @@ def ppo_fps(
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from train import _vecnormalize_kwargs, algo_kwargs, make_envs, preset_path, resolve_hyperparams
+    from agents.training import (
+        algo_kwargs,
+        make_envs,
+        preset_path,
+        resolve_hyperparams,
+        vecnormalize_kwargs,
+    )
 
     torch.set_num_threads(1)
     hp = resolve_hyperparams(preset_path("ppo"), env_id, "ppo")
@@ -467,8 +478,8 @@ def ppo_fps(
     kwargs = algo_kwargs(hp)
     policy = hp.get("policy", "MlpPolicy")
 
-    def normalized(venv: Any) -> Any:  # (the preset's VecNormalize, as train.make_envs wraps)
-        vn = _vecnormalize_kwargs(hp)
+    def normalized(venv: Any) -> Any:  # (the preset's VecNormalize, as make_envs wraps)
+        vn = vecnormalize_kwargs(hp)
         return VecNormalize(venv, **vn) if vn is not None else venv
 
     def cartpole() -> Any:
@@ -511,6 +522,43 @@ def ppo_fps(
         )
 
 
+def interfaces(steps: int, repeats: int) -> None:
+    """``--interfaces``: steps/s of each designation interface (module docstring)."""
+    from trajext_gym.envs import DiscreteWaypoints, PolarWaypoints
+
+    radii = (0.25, 0.5, 0.75, 1.0)
+    rng = np.random.default_rng(0)
+
+    def grid_rate(env: Any) -> float:
+        pick = np.random.default_rng(1)
+        env.reset(seed=0)
+        t = time.perf_counter()
+        for _ in range(steps):
+            index = int(pick.choice(np.flatnonzero(env.action_masks())))
+            _, _, term, trunc, _ = env.step(index)
+            if term or trunc:
+                env.reset()
+        return steps / (time.perf_counter() - t)
+
+    cases: list[tuple[str, Any, Callable[[Any], float]]] = []
+    box = gymnasium.make("TrajExt/LeaderFollow-v0")
+    box_actions = list(rng.uniform(-1, 1, (steps, 2)).astype(np.float32))
+    cases.append(("Box (the paper's waypoint)", box, lambda e: _step_rate(e, box_actions, 0)))
+    grid = DiscreteWaypoints(gymnasium.make("TrajExt/LeaderFollow-v0"), radii=radii, brake=True)
+    cases.append(("DiscreteWaypoints + mask, BRAKE", grid, grid_rate))
+    polar_actions = list(rng.uniform(-1, 1, (steps, 3)).astype(np.float32))
+    for mode in ("scaled", "nearest"):
+        polar = PolarWaypoints(gymnasium.make("TrajExt/LeaderFollow-v0"), radii=radii, mode=mode)
+        cases.append((f"PolarWaypoints ({mode})", polar, lambda e: _step_rate(e, polar_actions, 0)))
+    base = 0.0
+    for label, env, rate_of in cases:
+        rate_of(env)  # warm-up (kernels loaded or compiled)
+        rate, lo, hi = _median(lambda env=env, rate_of=rate_of: rate_of(env), repeats)
+        base = base or rate
+        print(f"{label:34s} {rate:8.0f} steps/s [{lo:.0f}, {hi:.0f}]  {rate / base:.2f} x Box")
+        env.close()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=3000, help="steps per measurement")
@@ -526,12 +574,18 @@ def main() -> None:
     )
     parser.add_argument("--ppo", action="store_true", help="SB3 PPO fps: native/dummy/CartPole")
     parser.add_argument("--ppo-steps", type=int, default=8192, help="PPO steps per --ppo figure")
+    parser.add_argument(
+        "--interfaces", action="store_true", help="steps/s of Box, masked grid, PolarWaypoints"
+    )
     args = parser.parse_args()
     for name in ("steps", "repeats", "ppo_steps"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1")
     if any(n < 1 for n in args.num_envs):
         parser.error("--num-envs values must be >= 1")
+    if args.interfaces:
+        interfaces(args.steps, args.repeats)
+        return
     if args.vector or args.ppo:
         if args.vector:
             vector(args.num_envs, args.steps, args.repeats)

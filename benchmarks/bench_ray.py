@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.steps <= 0 or args.repeats <= 0 or args.num_cpus <= 0:
         parser.error("--steps, --repeats and --num-cpus must be > 0")
-    from agents.rllib import env_config, require_ray
+    from agents.rllib import env_config, init_ray, preset_path, require_ray, resolve_preset
 
     try:
         require_ray()
@@ -144,12 +144,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     import torch
 
-    import train_rllib
-
     torch.set_num_threads(1)
-    hp = train_rllib.resolve_preset(train_rllib.preset_path("tiny"), args.env)
+    hp = resolve_preset(preset_path("tiny"), args.env)
     config = env_config(args.env, hp)
-    figures: dict[str, float] = {"ray_init_s": train_rllib.init_ray(None, args.num_cpus)}
+    figures: dict[str, float] = {"ray_init_s": init_ray(None, args.num_cpus)}
     print(f"  ray_init_s {figures['ray_init_s']:.1f}", flush=True)
     import ray
 

@@ -4,15 +4,15 @@ preset's wrappers, on actions like those of the initial policy.
     python benchmarks/bench_training_step.py [--env TrajExt/LeaderFollow-v0] [--num-envs 8]
                                              [--steps 2500] [--repeats 3] [--cartpole]
 
-The VecEnv is ``train.make_envs(env_id, N, 0, preset, "native")`` with ``agents/hyperparams/
-ppo.yml`` resolved for the id (its ``env_kwargs``, the residual on pursuit, the rejection
-penalty, VecNormalize). It is stepped with ``--steps`` fixed policy outputs drawn once from
-``N(0, exp(log_std_init))`` (the initial policy's action noise), ``--repeats`` passes from the
-same seeded reset; the figure is the best pass in µs of ``time.process_time()`` per env step
-(the whole ``VecEnv.step``: the residual's pursuit call, the env cores, the adapter's Monitor
-bookkeeping and the normalisation). Env steps dominate the gap between the PPO fps of this env
-and CartPole-v1's (``bench_env.py --ppo``); ``--cartpole`` measures CartPole-v1's VecEnv step
-as that benchmark trains it (DummyVecEnv, Monitor, the same VecNormalize) in the same run.
+The VecEnv is ``agents.training.make_envs(env_id, N, 0, preset, "native")`` with
+``agents/hyperparams/ppo.yml`` resolved for the id (its ``env_kwargs``, the residual on pursuit,
+the rejection penalty, VecNormalize). It is stepped with ``--steps`` fixed policy outputs drawn
+once from ``N(0, exp(log_std_init))`` (the initial policy's action noise), ``--repeats`` passes
+from the same seeded reset; the figure is the best pass in µs of ``time.process_time()`` per
+env step (the whole ``VecEnv.step``: the residual's pursuit call, the env cores, the adapter's
+Monitor bookkeeping and the normalisation). Env steps dominate the gap between the PPO fps of
+this env and CartPole-v1's (``bench_env.py --ppo``); ``--cartpole`` measures CartPole-v1's VecEnv
+step as that benchmark trains it (DummyVecEnv, Monitor, the same VecNormalize) in the same run.
 Compare figures only within one run or in alternating (or simultaneous) runs, e.g. of two
 worktrees.
 """
@@ -31,7 +31,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import trajext_gym
-from train import _vecnormalize_kwargs, make_envs, preset_path, resolve_hyperparams
+from agents.training import make_envs, preset_path, resolve_hyperparams, vecnormalize_kwargs
 
 
 def step_cost(env_id: str, n: int, steps: int, repeats: int) -> list[float]:
@@ -48,7 +48,7 @@ def cartpole_step_cost(n: int, steps: int, repeats: int) -> list[float]:
 
     hp = resolve_hyperparams(preset_path("ppo"), "TrajExt/LeaderFollow-v0", "ppo")
     venv = make_vec_env("CartPole-v1", n_envs=n, seed=0, vec_env_cls=DummyVecEnv)
-    vn = _vecnormalize_kwargs(hp)
+    vn = vecnormalize_kwargs(hp)
     return _passes(VecNormalize(venv, **vn) if vn is not None else venv, hp, n, steps, repeats)
 
 

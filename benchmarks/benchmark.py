@@ -15,7 +15,10 @@ The evaluations (each pairs its designators with pursuit on the same episodes):
 * ``shield.json``: pursuit, maskable_ppo_brake_shield (the same policies with a learned shield,
   ``agents.shield``; 3 seeds; no designator inside); 200;
 * ``from_scratch.json``: pursuit, the shielded policies of the ``maskable_ppo_brake_fast`` preset
-  (1M steps + a shield on 1,000 episodes, 6.7-10.8 min per run; 3 seeds); 200.
+  (1M steps + a shield on 1,000 episodes, 6.7-10.8 min per run; 3 seeds); 200;
+* ``polar.json``: pursuit, ``ppo_polar`` and ``ppo_polar_shield`` (PPO on the continuous
+  ``PolarWaypoints`` action, 1M steps, alone and with its shield; 3 seeds; the table shows the
+  shielded row); 200.
 
 ``--table-only`` re-renders the table from the JSON files already there; ``--only NAME ...``
 runs those evaluations alone, then re-renders; ``--jobs`` runs that many evaluations at once
@@ -44,6 +47,7 @@ MODELS = [f"models/LeaderFollow-v0/safety_critic_seed{k}" for k in range(3)]
 END_TO_END = [f"models/LeaderFollow-v0/maskable_ppo_brake_seed{k}" for k in range(3)]
 SHIELDED = [f"models/LeaderFollow-v0/maskable_ppo_brake_shield_seed{k}" for k in range(3)]
 FAST = [f"models/LeaderFollow-v0/maskable_ppo_brake_fast_shield_seed{k}" for k in range(3)]
+POLAR = [f"models/LeaderFollow-v0/ppo_polar{s}_seed{k}" for s in ("", "_shield") for k in range(3)]
 SEED = 7
 START, END = "<!-- benchmark-table -->", "<!-- /benchmark-table -->"
 
@@ -81,6 +85,10 @@ RUNS: dict[str, tuple[list[str], list[str]]] = {
         ["--episodes", "200", "--designators", "pursuit", "--model", *FAST],
         ["maskable_ppo_brake_fast_shield"],
     ),
+    "polar.json": (
+        ["--episodes", "200", "--designators", "pursuit", "--model", *POLAR],
+        ["ppo_polar_shield"],
+    ),
 }
 LABELS = {
     "safety_critic": "safety_critic (3 seeds)",
@@ -89,6 +97,7 @@ LABELS = {
     "maskable_ppo_brake": "maskable_ppo_brake (3 seeds, network only)",
     "maskable_ppo_brake_shield": "maskable_ppo_brake_shield (3 seeds, networks only)",
     "maskable_ppo_brake_fast_shield": "maskable_ppo_brake_fast, shielded (3 seeds, ≤ 11 min each)",
+    "ppo_polar_shield": "ppo_polar (continuous action), shielded (3 seeds, ≤ 12 min each)",
 }
 
 

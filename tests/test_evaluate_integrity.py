@@ -19,6 +19,8 @@ import pytest
 from _scripts import ROOT, assert_one_line_error, main_error, run_script
 
 import evaluate
+from agents import evaluation
+from agents.evaluation import episodes
 
 MODELS = ROOT / "models" / "LeaderFollow-v0"
 ENV_ID = "TrajExt/LeaderFollow-v0"
@@ -84,13 +86,13 @@ def setter(keys: tuple[str, ...], value: Any) -> Callable[[dict[str, Any]], None
 def played(monkeypatch: pytest.MonkeyPatch) -> list[int]:
     """The reset seeds of the episodes ``evaluate.main`` plays in this test."""
     seeds: list[int] = []
-    real = evaluate.run_episode
+    real = episodes.run_episode
 
     def spy(env: Any, designator: Any, seed: int, trace: Any = None) -> dict[str, float]:
         seeds.append(seed)
         return real(env, designator, seed, trace)
 
-    monkeypatch.setattr(evaluate, "run_episode", spy)
+    monkeypatch.setattr(episodes, "run_episode", spy)
     return seeds
 
 
@@ -382,11 +384,13 @@ OLD_CI = {
 def test_t_interval_is_unchanged_by_scipy(n: int) -> None:
     import scipy.stats
 
+    from agents.stats import t_quantile
+
     x = 10 + 3 * np.sin(1.7 * np.arange(n)) + 0.01 * np.arange(n)
-    _, _, lo, hi = evaluate.mean_ci95(x)
+    _, _, lo, hi = evaluation.mean_ci95(x)
     assert lo == pytest.approx(OLD_CI[n][0], abs=1e-12)
     assert hi == pytest.approx(OLD_CI[n][1], abs=1e-12)
-    assert evaluate.t_quantile_975(n - 1) == float(scipy.stats.t.ppf(0.975, n - 1))
+    assert t_quantile(n - 1) == float(scipy.stats.t.ppf(0.975, n - 1))
 
 
 def test_deliberate_brakes_are_counted_apart_from_rejections() -> None:
@@ -426,7 +430,7 @@ def test_deliberate_brakes_are_counted_apart_from_rejections() -> None:
 
     env.step = recording_step  # type: ignore[method-assign]
     designator = HalfBraking(env.unwrapped)
-    out = evaluate.run_episode(env, designator, seed=1_070_000)
+    out = evaluation.run_episode(env, designator, seed=1_070_000)
     assert out["brakes"] > 0 and out["restriction_failures"] > 0
     assert out["brakes"] + out["restriction_failures"] == sum(rejected)
-    assert evaluate.METRIC_OF["brakes"] == "brakes_per_episode"
+    assert evaluation.METRIC_OF["brakes"] == "brakes_per_episode"

@@ -18,6 +18,8 @@ if str(ROOT) not in sys.path:
 import evaluate
 import sweep
 import train_rllib
+from agents import rllib
+from agents.training.sweep import SweepArgs, collect, grid
 
 ENV_ID = "TrajExt/LeaderFollow-v0"
 HAS_RAY = importlib.util.find_spec("ray") is not None
@@ -60,10 +62,10 @@ def test_unknown_preset_and_key(capsys: pytest.CaptureFixture[str], tmp_path: Pa
     ["TrajExt/LeaderFollow-v0", "TrajExt/LeaderFollowOpen-v0", "TrajExt/LeaderFollowCluttered-v0"],
 )
 def test_shipped_presets_resolve(preset: str, env_id: str) -> None:
-    hp = train_rllib.resolve_preset(train_rllib.preset_path(preset), env_id)
+    hp = rllib.resolve_preset(rllib.preset_path(preset), env_id)
     assert hp["residual"] == {"base": "pursuit", "scale": 0.25}
     assert hp["train_batch_size_per_learner"] % hp["minibatch_size"] == 0
-    assert set(hp["model"]) <= set(train_rllib.MODEL_KEYS)
+    assert set(hp["model"]) <= set(rllib.MODEL_KEYS)
 
 
 def test_env_block_overrides_and_merges(tmp_path: Path) -> None:
@@ -72,10 +74,10 @@ def test_env_block_overrides_and_merges(tmp_path: Path) -> None:
         "default:\n  lr: 0.001\n  env_kwargs: {v_max: 0.3, follow_distance: 1.0}\n"
         f"{ENV_ID}:\n  lr: 0.002\n  env_kwargs: {{v_max: 0.35}}\n"
     )
-    hp = train_rllib.resolve_preset(path, ENV_ID)
+    hp = rllib.resolve_preset(path, ENV_ID)
     assert hp["lr"] == 0.002
     assert hp["env_kwargs"] == {"v_max": 0.35, "follow_distance": 1.0}
-    assert train_rllib.resolve_preset(path, "TrajExt/LeaderFollowOpen-v0")["lr"] == 0.001
+    assert rllib.resolve_preset(path, "TrajExt/LeaderFollowOpen-v0")["lr"] == 0.001
 
 
 @pytest.mark.skipif(HAS_RAY, reason="Ray is installed in this venv")
@@ -101,9 +103,9 @@ def test_bad_and_unreachable_address(capsys: pytest.CaptureFixture[str], tmp_pat
     with pytest.raises(
         ValueError, match=f"cannot reach a Ray cluster at --address 127.0.0.1:{port}"
     ):
-        train_rllib.check_reachable(f"127.0.0.1:{port}")
-    assert train_rllib.parse_address("ray://10.0.0.1:10001") == ("10.0.0.1", 10001)
-    assert train_rllib.parse_address("auto") is None
+        rllib.check_reachable(f"127.0.0.1:{port}")
+    assert rllib.parse_address("ray://10.0.0.1:10001") == ("10.0.0.1", 10001)
+    assert rllib.parse_address("auto") is None
 
 
 def test_resume_and_overwrite_checks(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
@@ -117,14 +119,14 @@ def test_resume_and_overwrite_checks(capsys: pytest.CaptureFixture[str], tmp_pat
 
 
 def test_sweep_grid_layout(tmp_path: Path) -> None:
-    args = sweep.SweepArgs(
+    args = SweepArgs(
         env=[ENV_ID, "TrajExt/LeaderFollowOpen-v0"], hyperparams=["demo", "ppo"], seeds=[0, 3]
     )
-    configs = sweep.grid(args, tmp_path)
+    configs = grid(args, tmp_path)
     dirs = {c["run_dir"] for c in configs}
     assert len(configs) == len(dirs) == 8
     assert str(tmp_path / "TrajExt_LeaderFollowOpen-v0" / "ppo" / "seed3") in dirs
-    rows = sweep.collect(configs, {}, {}, tmp_path)
+    rows = collect(configs, {}, {}, tmp_path)
     assert {r["status"] for r in rows} == {"unfinished"}
     assert (tmp_path / "models_TrajExt_LeaderFollow-v0.txt").read_text() == ""
 
@@ -170,8 +172,8 @@ def test_resume_budget_and_overrides(tmp_path: Path) -> None:
 
     import yaml
 
-    args = train_rllib.RLlibArgs(hyperparams="tiny", out=str(tmp_path), iterations=2)
-    hp = train_rllib.resolve_preset(train_rllib.preset_path("tiny"), ENV_ID)
+    args = rllib.RLlibArgs(hyperparams="tiny", out=str(tmp_path), iterations=2)
+    hp = rllib.resolve_preset(rllib.preset_path("tiny"), ENV_ID)
     hp["n_timesteps"] = 512
     config = {"args": dataclasses.asdict(args), "hyperparams": hp}
     (tmp_path / "config.yml").write_text(yaml.safe_dump(config))
@@ -180,8 +182,8 @@ def test_resume_budget_and_overrides(tmp_path: Path) -> None:
     (ckpt / "trajext_manifest.json").write_text('{"format": "trajext-gym-rllib/1"}')
     (tmp_path / "summary.json").write_text(json.dumps({"iteration": 2, "env_steps": 512}))
 
-    def resume(**kw: object) -> tuple[train_rllib.RLlibArgs, dict]:
-        return train_rllib.prepare(train_rllib.RLlibArgs(out=str(tmp_path), resume=True, **kw))
+    def resume(**kw: object) -> tuple[rllib.RLlibArgs, dict]:
+        return rllib.prepare(rllib.RLlibArgs(out=str(tmp_path), resume=True, **kw))
 
     with pytest.raises(ValueError, match="has finished"):
         resume()

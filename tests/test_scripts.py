@@ -194,7 +194,7 @@ def test_train_with_subprocess_envs(tmp_path: Path) -> None:
 
 
 def test_hyperparams_merge_env_block_and_reject_unknown_keys(tmp_path: Path) -> None:
-    from train import preset_path, resolve_hyperparams
+    from agents.training import preset_path, resolve_hyperparams
 
     path = tmp_path / "hp.yml"
     path.write_text(
@@ -217,7 +217,7 @@ def test_hyperparams_merge_env_block_and_reject_unknown_keys(tmp_path: Path) -> 
         path.write_text(f"default:\n  rejection_penalty: {bad}\n")
         with pytest.raises(ValueError, match="rejection_penalty must be a number >= 0"):
             resolve_hyperparams(path, ENV_ID, "ppo")
-    from train import DEFAULT_PRESET, TrainArgs
+    from agents.training import DEFAULT_PRESET, TrainArgs
 
     # with neither flag, the preset that beats pursuit from scratch; --algo alone keeps its own
     assert (TrainArgs().algo, TrainArgs().hyperparams) == ("maskable_ppo", DEFAULT_PRESET)

@@ -354,7 +354,7 @@ def test_resume_accepts_flags_that_repeat_the_run(copy: Path, preset: Path) -> N
 
 
 def test_algorithm_settings_are_checked_for_their_algorithm(tmp_path: Path) -> None:
-    from train import resolve_hyperparams
+    from agents.training import resolve_hyperparams
 
     path = tmp_path / "hp.yml"
     for algo, value, ok in (

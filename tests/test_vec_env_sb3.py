@@ -112,12 +112,12 @@ def test_default_time_limit_and_vecnormalize_match() -> None:
 
 
 def test_ppo_training_on_native_gives_the_episodes_of_dummy() -> None:
-    """train.py's make_envs with vec_env native vs dummy, the default preset's wrappers: a short
-    PPO run collects the same rollouts and ends with the same weights."""
+    """agents.training.make_envs with vec_env native vs dummy, the default preset's wrappers: a
+    short PPO run collects the same rollouts and ends with the same weights."""
     import torch
     from stable_baselines3 import PPO
 
-    from train import make_envs, resolve_vec_env
+    from agents.training import make_envs, resolve_vec_env
 
     hp: dict[str, Any] = {
         "env_kwargs": {"reward": {"alive": 0.7, "rejection": 0.5}},

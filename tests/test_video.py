@@ -69,9 +69,10 @@ def test_gif_and_png_strip(env: Any, tmp_path: Path) -> None:
 
 
 def test_recording_is_the_evaluated_episode_and_repeatable(env: Any) -> None:
-    evaluate = load_script("evaluate.py")
+    from agents.evaluation import run_episode
+
     plain = gymnasium.make(ENV_ID)
-    row = evaluate.run_episode(plain, make_designator("random", plain, seed=1), seed=11)
+    row = run_episode(plain, make_designator("random", plain, seed=1), seed=11)
     plain.close()
     a = record_episode(env, make_designator("random", env, seed=1), seed=11)
     b = record_episode(env, make_designator("random", env, seed=2), seed=11)  # reseeded anyway

@@ -17,15 +17,11 @@ import pytest
 import yaml
 
 import trajext_gym  # noqa: F401
+from agents import training
 from agents.bundle import read_bundle
 from agents.zoo import load_zoo_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-import train  # noqa: E402  (train.py at the repository root)
-
 ZOO_DIR = ROOT / "agents" / "hyperparams" / "zoo"
 ENV_ID = "TrajExt/LeaderFollow-v0"
 ENV_NAME = "TrajExt-LeaderFollow-v0"
@@ -117,9 +113,9 @@ def test_shipped_zoo_preset_builds_through_the_zoo(algo: str, env_id: str, tmp_p
 def test_zoo_preset_equals_the_train_py_preset(algo: str, env_id: str) -> None:
     from torch import nn
 
-    ours = train.resolve_hyperparams(train.preset_path(algo), env_id, algo)
+    ours = training.resolve_hyperparams(training.preset_path(algo), env_id, algo)
     zoo = dict(yaml.safe_load((ZOO_DIR / f"{algo}.yml").read_text())[env_id])
-    kwargs = train.algo_kwargs(ours)
+    kwargs = training.algo_kwargs(ours)
     zoo_policy_kwargs = eval(zoo.pop("policy_kwargs"), {"nn": nn})
     assert zoo_policy_kwargs == kwargs.pop("policy_kwargs")
     lr = kwargs.pop("learning_rate")

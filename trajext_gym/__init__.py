@@ -33,7 +33,7 @@ import sys
 from types import ModuleType
 from typing import Any
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 if "numba" not in sys.modules:  # numba reads it at import (trajext_gym._platform says why)
     os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")

@@ -14,7 +14,8 @@ import pytest
 import agents
 from agents.base import BaseDesignator, validate_action
 from agents.cli import build_parser, eval_seed, parse_args
-from evaluate import aggregate, mean_ci95, t_quantile_975, wilson_ci95
+from agents.evaluation import aggregate, mean_ci95, wilson_ci95
+from agents.stats import t_quantile
 
 BOX = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
 
@@ -139,7 +140,7 @@ def test_parser_errors_exit_2_in_one_line(
     [(1, 12.706), (2, 4.303), (3, 3.182), (5, 2.571), (10, 2.228), (30, 2.042), (120, 1.980)],
 )
 def test_t_quantile_matches_tables(df: int, table: float) -> None:
-    assert t_quantile_975(df) == pytest.approx(table, abs=2e-3)
+    assert t_quantile(df) == pytest.approx(table, abs=2e-3)
 
 
 def test_mean_ci95_contains_the_mean_and_shrinks_with_n() -> None:

@@ -38,8 +38,8 @@ default:
 
 def test_imitation_only_preset_writes_a_bundle_of_the_distilled_policy(tmp_path: Path) -> None:
     from agents import load_policy
-    from evaluate import run_episode
-    from train import TrainArgs, train
+    from agents.evaluation import run_episode
+    from agents.training import TrainArgs, train
 
     preset = tmp_path / "maskable_ppo_distil.yml"
     preset.write_text(PRESET)
@@ -82,7 +82,7 @@ def test_imitation_only_preset_writes_a_bundle_of_the_distilled_policy(tmp_path:
 def test_bad_distillation_settings_are_named(
     tmp_path: Path, edit: tuple[str, str], message: str
 ) -> None:
-    from train import resolve_hyperparams
+    from agents.training import resolve_hyperparams
 
     path = tmp_path / "p.yml"
     path.write_text(PRESET.replace(*edit))
@@ -91,7 +91,7 @@ def test_bad_distillation_settings_are_named(
 
 
 def test_zero_timesteps_needs_an_imitation_block(tmp_path: Path) -> None:
-    from train import resolve_hyperparams
+    from agents.training import resolve_hyperparams
 
     path = tmp_path / "p.yml"
     path.write_text(PRESET.split("  pretrain:")[0])

@@ -31,7 +31,7 @@ def test_targets_are_the_rollout_returns_and_leave_the_episode_unchanged() -> No
     assert len(data) == summary["states"] > 0 and data.values.shape[1] == grid.action_space.n
     # with oracle_mix=0 the behaviour is pursuit: the same return as pursuit played directly
     from agents import make_designator
-    from evaluate import run_episode
+    from agents.evaluation import run_episode
 
     plain = gym.make("TrajExt/LeaderFollow-v0", max_episode_steps=12)
     expected = run_episode(plain, make_designator("pursuit", plain), 5)["return"]
@@ -87,3 +87,23 @@ def test_bad_arguments_are_errors() -> None:
         FittedQ(BOX, 3, base_index=0, margin=-1.0)
     with pytest.raises(ValueError, match="pair up"):
         QTargets(np.zeros((2, 3), np.float32), np.zeros((3, 2)))
+
+
+def test_residual_choice_records_its_own_constructor_arguments() -> None:
+    """gymnasium re-creates wrappers from their recorded arguments (``env.spec``): the residual
+    choice must record its ``base`` and grid, not only its parent's."""
+    import gymnasium
+
+    from agents.learned import ResidualWaypointChoice
+
+    env = ResidualWaypointChoice(
+        gymnasium.make("TrajExt/LeaderFollow-v0"), base="pursuit", n_directions=4, radii=(0.3,)
+    )
+    assert env._saved_kwargs == {  # (gymnasium's RecordConstructorArgs attribute)
+        "base": "pursuit",
+        "n_directions": 4,
+        "radii": (0.3,),
+        "include_none": True,
+    }
+    remade = gymnasium.make(env.spec)
+    assert isinstance(remade, ResidualWaypointChoice) and remade.base_name == "pursuit"

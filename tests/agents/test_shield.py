@@ -204,4 +204,4 @@ def test_a_shield_needs_a_brake_in_the_preset(tmp_path: Path) -> None:
     preset = tmp_path / "maskable_ppo_s.yml"
     preset.write_text(TINY_MASKABLE.replace("brake: true", "brake: false") + "  shield: {}\n")
     proc = run_script("train.py", "--hyperparams", str(preset), "--out", str(tmp_path / "o"))
-    assert_one_line_error(proc, "shield needs --algo maskable_ppo with discrete.brake: true")
+    assert_one_line_error(proc, "shield needs --algo maskable_ppo with discrete.brake: true or")

@@ -1,8 +1,9 @@
 """Golden episodes: the env's transitions, bit for bit, against recorded digests, so that a
 rewrite of the step (compiled stages, array state) can show it changed nothing, and so that
 ``make test-portable`` can show that the BLAS kernel and numpy's CPU dispatch change nothing.
-The digests were recorded on 2026-12-24 (version 0.1.0, extension maps computed exactly); the
-earlier ones, recorded on 2026-12-20 (commit 62a8118), matched the code up to that change.
+The digests were recorded on 2026-12-24 (the episodes of version 0.2.0, extension maps computed
+exactly); the earlier ones, recorded on 2026-12-20 (commit 62a8118), matched the code up to that
+change.
 
 Each case plays whole episodes of one id and config under one designator and hashes, step by
 step, the observation, the reward (float64), ``terminated``/``truncated`` and the info entries

@@ -14,7 +14,7 @@ from trajext_gym.envs.leader_follow import (
 )
 from trajext_gym.envs.observation import ObservationCodec, target_to_action
 from trajext_gym.envs.reward import REWARD_TERMS
-from trajext_gym.envs.wrappers import DiscreteWaypoints, SafetyGymnasiumAPI
+from trajext_gym.envs.wrappers import DiscreteWaypoints, PolarWaypoints, SafetyGymnasiumAPI
 
 __all__ = [
     "LEVELS",
@@ -24,6 +24,7 @@ __all__ = [
     "LeaderFollowConfig",
     "LeaderFollowEnv",
     "ObservationCodec",
+    "PolarWaypoints",
     "RewardWeights",
     "SafetyGymnasiumAPI",
     "WaypointBatchCheck",

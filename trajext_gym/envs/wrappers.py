@@ -5,6 +5,7 @@ See :class:`DiscreteWaypoints` (its docstring is the documentation).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any, SupportsFloat
 
@@ -214,6 +215,10 @@ class DiscreteWaypoints(
         i = self._index(action)
         if i != self.brake_index:
             return self._grid[i].copy()
+        return self._brake_action(mask)
+
+    def _brake_action(self, mask: ArrayLike) -> NDArray[np.float32]:
+        """BRAKE's env action: the first candidate ``mask`` rejects, else the first one."""
         rejected = np.flatnonzero(~np.asarray(mask, dtype=bool)[: self._grid.shape[0]])
         return self._grid[int(rejected[0]) if rejected.size else 0].copy()
 
@@ -343,6 +348,184 @@ class DiscreteWaypoints(
             f"<DiscreteWaypoints(n_directions={self.n_directions}, radii={self.radii}, "
             f"include_none={self.include_none}, brake={self.brake}){self.env}>"
         )
+
+
+POLAR_MODES = ("scaled", "nearest")
+"""How :class:`PolarWaypoints` reads a GO action (see its docstring)."""
+
+
+class PolarWaypoints(DiscreteWaypoints):
+    r"""A continuous designation made for learning: BRAKE or GO, and a GO the env accepts.
+
+    The paper's waypoint action makes braking a side effect of an infeasible request: with the
+    2-D ``Box`` action a rejected waypoint is Algorithm 1's STOP, and while the robot moves the
+    accepted waypoints are a narrow forward wedge, so the exploration noise of a Gaussian policy
+    (PPO, SAC) mostly brakes. This wrapper separates the two. It keeps a
+    :class:`DiscreteWaypoints` probe grid (NONE plus ``n_directions × len(radii)`` polar
+    points, one batched what-if check per decision) and maps a continuous action into the
+    accepted part of it.
+
+    ## Action Space
+
+    ``Box(-1, 1, (3,), float32)``, ``a = (gate, u, v)``:
+
+    * ``gate > brake_threshold``: **BRAKE**, exactly as :class:`DiscreteWaypoints`' BRAKE index:
+      a waypoint the env rejects (the first rejected candidate, NONE first), i.e. Algorithm
+      1's STOP: the robot drives to its stop point and restarts from rest, where every
+      direction is reachable (the rejection penalty applies). When the env rejects nothing
+      (the robot is at rest), NONE: stay. :attr:`last_brake` is True.
+    * ``gate <= brake_threshold`` and ``mode="nearest"`` (the default): **GO** to the waypoint ``(u, v)``, the env's own
+      action (robot frame, relative to the anchor, in action units); when the env would reject
+      it, to the accepted probe point nearest to it (:attr:`last_fallback` is True).
+    * ``gate <= brake_threshold`` and ``mode="scaled"``: **GO** with ``u`` = direction and ``v``
+      = reach, towards ``φ = π · u`` in the robot frame (0 = straight ahead, the robot's
+      heading at the decision time):
+
+      1. the probe grid gives, per grid direction ``θ_j``, the smallest and largest accepted
+         probe radius (``lo_j``, ``hi_j``; a direction with none is *closed*);
+      2. if both grid directions around ``φ`` are open, the waypoint direction is ``φ`` and
+         ``lo``/``hi`` are interpolated linearly in angle between them; otherwise it is the open
+         grid direction nearest to ``φ`` (the lower index on a tie) with its ``lo``/``hi``;
+      3. the radius is ``lo + s · (hi - lo)`` with ``s = (v + 1) / 2``, in action units;
+      4. that waypoint is checked (one more what-if query); if the env would reject it (the
+         accepted set is not convex between probes), the accepted probe point nearest to it
+         is used instead (:attr:`last_fallback` is True).
+
+    In both modes a GO is accepted whenever some probe point is. If none is, the GO becomes a
+    BRAKE (:attr:`last_brake` is True). Out-of-box actions are clipped to ``[-1, 1]`` first.
+
+    The observation space, rewards and ``info`` are the env's. :meth:`action_masks` returns
+    the probe grid's verdicts (NONE first) as they are, for inspection.
+
+    ## Cost
+
+    Two ``check_waypoints`` calls per decision: the probe grid (``1 + n_directions ·
+    len(radii)`` candidates, cached as for :class:`DiscreteWaypoints`) and the chosen waypoint.
+
+    Args:
+        env: a ``TrajExt/*`` environment (as for :class:`DiscreteWaypoints`).
+        n_directions: probe directions (int >= 2).
+        radii: probe radii in action units, each in (0, 1], distinct.
+        mode: ``"scaled"`` or ``"nearest"``: how a GO action is read (above).
+        brake_threshold: the gate above which the action brakes, in [-1, 1). A Gaussian
+            policy starts with its mean near 0, so it sets how often an untrained policy
+            brakes (with SB3's initial σ = e^-1: 50% at 0, 9% at 0.5, 2% at 0.75).
+
+    Raises:
+        ValueError: a bad argument (the message names it), or ``env`` is not a TrajExt
+            environment with a ``Box`` action space.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        n_directions: int = 16,
+        radii: Sequence[float] = (0.25, 0.5, 0.75, 1.0),
+        mode: str = "nearest",
+        brake_threshold: float = 0.0,
+    ) -> None:
+        if isinstance(n_directions, (int, np.integer)) and not isinstance(n_directions, bool):
+            if n_directions < 2:
+                raise ValueError(f"n_directions must be an int >= 2, got {n_directions!r}")
+        if mode not in POLAR_MODES:
+            raise ValueError(f"mode must be one of {POLAR_MODES}, got {mode!r}")
+        if not isinstance(brake_threshold, (int, float)) or not -1.0 <= brake_threshold < 1.0:
+            raise ValueError(
+                f"brake_threshold must be a number in [-1, 1), got {brake_threshold!r}"
+            )
+        gym.utils.RecordConstructorArgs.__init__(
+            self, n_directions=n_directions, radii=radii, mode=mode, brake_threshold=brake_threshold
+        )
+        super().__init__(env, n_directions=n_directions, radii=radii, include_none=True)
+        self.mode = mode
+        self.brake_threshold = float(brake_threshold)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)  # type: ignore[assignment]
+        self.last_brake = False
+        self.last_fallback = False
+
+    def action(self, action: Any) -> NDArray[np.float32]:
+        """The env action of the continuous ``action`` on the wrapped env (see the class
+        docstring); sets :attr:`last_brake` and :attr:`last_fallback`."""
+        return self.action_on(action, self.env)
+
+    def action_on(self, action: Any, env: gym.Env[Any, Any]) -> NDArray[np.float32]:
+        """:meth:`action` for the current state of ``env`` (the wrapped env, or another env
+        with the same action space, e.g. an evaluation env a designator acts in)."""
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (3,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be 3 finite numbers, got {action!r}")
+        a = np.clip(a, -1.0, 1.0)
+        self.last_brake, self.last_fallback = False, False
+        full = self.masks_for(env)
+        mask = full[1:].reshape(len(self.radii), self.n_directions)
+        if a[0] > self.brake_threshold or not mask.any():
+            self.last_brake = True
+            return self._brake_action(full)
+        if self.mode == "scaled":
+            wp = self._go(float(a[1]), float(a[2]), mask)
+        else:
+            wp = self._grid64[1].copy()
+            wp[:2] = a[1:]
+        wp = wp.astype(np.float32).astype(np.float64)  # check what step will receive
+        if not bool(env.unwrapped.check_waypoints(wp[None, :]).ok[0]):  # type: ignore[attr-defined]
+            self.last_fallback = True
+            wp = self._nearest_accepted(wp, mask)
+        return wp.astype(np.float32)
+
+    def _compute_mask(self, base: Any) -> NDArray[np.bool_]:
+        """The probe grid's verdicts as they are (no fallback unmasking)."""
+        return np.array(base.check_waypoints(self._grid64).ok, dtype=bool)
+
+    def _go(self, direction: float, reach: float, mask: NDArray[np.bool_]) -> NDArray[np.float64]:
+        """The GO waypoint (steps 1-3 of the class docstring) as an env action row."""
+        r = np.asarray(self.radii)[:, None]
+        lo = np.where(mask, r, np.inf).min(axis=0)  # (n_directions,)
+        hi = np.where(mask, r, -np.inf).max(axis=0)
+        n = self.n_directions
+        u = (direction * 0.5 * n) % n  # φ in grid steps, in [0, n)
+        j0 = int(u) % n
+        j1 = (j0 + 1) % n
+        w = u - int(u)
+        if np.isfinite(lo[j0]) and np.isfinite(lo[j1]):
+            angle = math.pi * direction
+            low = (1.0 - w) * lo[j0] + w * lo[j1]
+            high = (1.0 - w) * hi[j0] + w * hi[j1]
+        else:
+            steps = np.arange(n, dtype=np.float64)
+            dist = np.abs(((steps - u) + 0.5 * n) % n - 0.5 * n)
+            j = int(np.argmin(np.where(np.isfinite(lo), dist, np.inf)))
+            angle, low, high = 2.0 * math.pi * j / n, lo[j], hi[j]
+        s = 0.5 * (reach + 1.0)
+        rho = low + s * (high - low)
+        row = self._grid64[1].copy()
+        row[:2] = np.clip(rho * unit_vectors([angle])[0], -1.0, 1.0)
+        return row
+
+    def _nearest_accepted(
+        self, wp: NDArray[np.float64], mask: NDArray[np.bool_]
+    ) -> NDArray[np.float64]:
+        """The accepted probe point nearest to ``wp`` (ties: the lower grid index)."""
+        rings = self._grid64[1:]
+        d2 = (rings[:, 0] - wp[0]) ** 2 + (rings[:, 1] - wp[1]) ** 2
+        k = int(np.argmin(np.where(mask.reshape(-1), d2, np.inf)))
+        return rings[k].copy()
+
+    def step(
+        self, action: Any
+    ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
+        inner: Any = self.env
+        result = inner.step(self.action(action))
+        self._mask = None
+        return result
+
+    def __repr__(self) -> str:
+        return (
+            f"<PolarWaypoints(n_directions={self.n_directions}, radii={self.radii}, "
+            f"mode={self.mode!r}, brake_threshold={self.brake_threshold}){self.env}>"
+        )
+
+
+__all__ += ["PolarWaypoints"]
 
 
 class SafetyGymnasiumAPI(

@@ -1,4 +1,4 @@
-"""The checks ``evaluate.py`` makes before it plays any episode or writes any file.
+"""The checks an evaluation makes before it plays any episode or writes any file.
 
 Every function raises a one-line ``ValueError`` naming the problem (``agents.cli.run_main``
 turns it into ``error: ...`` and exit status 2):
@@ -22,7 +22,15 @@ from typing import Any
 
 from agents.cli import check_creatable, eval_seed
 
-__all__ = ["check_outputs", "load_policies", "make_envs", "read_models", "resolve_baseline"]
+__all__ = [
+    "DEFAULT_BASELINE",
+    "check_outputs",
+    "close_all",
+    "load_policies",
+    "make_envs",
+    "read_models",
+    "resolve_baseline",
+]
 
 DEFAULT_BASELINE = "pursuit"
 """The baseline when ``--baseline`` is not given and it is among the run's designators."""
@@ -62,6 +70,7 @@ def make_envs(env_ids: Sequence[str], kwargs: dict[str, Any]) -> dict[str, Any]:
 
 
 def close_all(envs: Iterable[Any]) -> None:
+    """Close every env of ``envs``."""
     for env in envs:
         env.close()
 
