@@ -411,14 +411,31 @@ def load_policy(
 
     bundle = read_bundle(path)
     check_env_matches(bundle, env)
+    model = _load_algorithm(bundle, seed)
+    wrappers = bundle.manifest["wrappers"]
+    return SB3Designator(
+        model,
+        env,
+        _load_statistics(bundle, env),
+        deterministic=deterministic,
+        name=bundle.name,
+        residual=wrappers.get("residual"),
+        discrete=wrappers.get("discrete"),
+        shield=_load_shield(bundle, env),
+        polar=wrappers.get("polar"),
+    )
+
+
+def _load_algorithm(bundle: Any, seed: int | None) -> BaseAlgorithm:
+    """The bundle's model, whose spaces must be its manifest's (``ValueError`` otherwise)."""
+    from agents.bundle import space_dict
+
     m = bundle.manifest
     cls = algorithm_class(m["algo"])
     try:
         model = cls.load(bundle.model_path, device="cpu")
     except Exception as exc:  # a zip that hashes right but does not load (e.g. saved corrupt)
         raise ValueError(f"{bundle.model_path}: cannot be loaded as {m['algo']} ({exc})") from None
-    from agents.bundle import space_dict
-
     if (
         space_dict(model.observation_space) != m["observation_space"]
         or space_dict(model.action_space) != m["action_space"]
@@ -426,38 +443,35 @@ def load_policy(
         raise ValueError(f"{bundle.model_path}: the model's spaces differ from its manifest")
     if seed is not None:
         model.set_random_seed(seed)
-    vecnorm: VecNormalize | None = None
-    stats = bundle.vecnormalize_path
-    if stats is not None:
-        # VecNormalize.load needs a VecEnv for its space checks; a view on `env` is enough
-        # (it is never stepped through this wrapper).
-        try:
-            vecnorm = VecNormalize.load(str(stats), DummyVecEnv([lambda: env]))
-        except Exception as exc:
-            raise ValueError(f"{stats}: cannot be loaded ({exc})") from None
-    wrappers = m["wrappers"]
-    shield = None
-    if bundle.shield_path is not None:
-        from agents.safety_critic import RiskModel
+    return model
 
-        try:
-            risk = RiskModel.load(bundle.shield_path)
-        except Exception as exc:
-            raise ValueError(f"{bundle.shield_path}: cannot be loaded ({exc})") from None
-        if risk.observation_space.shape != env.observation_space.shape:
-            raise ValueError(
-                f"{bundle.shield_path}: the shield reads observations of shape "
-                f"{risk.observation_space.shape}, the env gives {env.observation_space.shape}"
-            )
-        shield = (risk, float(wrappers["shield"]["threshold"]))
-    return SB3Designator(
-        model,
-        env,
-        vecnorm,
-        deterministic=deterministic,
-        name=bundle.name,
-        residual=wrappers.get("residual"),
-        discrete=wrappers.get("discrete"),
-        shield=shield,
-        polar=wrappers.get("polar"),
-    )
+
+def _load_statistics(bundle: Any, env: gym.Env) -> VecNormalize | None:
+    """The bundle's ``VecNormalize`` statistics, or None when it has none."""
+    stats = bundle.vecnormalize_path
+    if stats is None:
+        return None
+    # VecNormalize.load needs a VecEnv for its space checks; a view on `env` is enough
+    # (it is never stepped through this wrapper).
+    try:
+        return VecNormalize.load(str(stats), DummyVecEnv([lambda: env]))
+    except Exception as exc:
+        raise ValueError(f"{stats}: cannot be loaded ({exc})") from None
+
+
+def _load_shield(bundle: Any, env: gym.Env) -> tuple[Any, float] | None:
+    """The bundle's shield (risk model, threshold), or None when it has none."""
+    if bundle.shield_path is None:
+        return None
+    from agents.safety_critic import RiskModel
+
+    try:
+        risk = RiskModel.load(bundle.shield_path)
+    except Exception as exc:
+        raise ValueError(f"{bundle.shield_path}: cannot be loaded ({exc})") from None
+    if risk.observation_space.shape != env.observation_space.shape:
+        raise ValueError(
+            f"{bundle.shield_path}: the shield reads observations of shape "
+            f"{risk.observation_space.shape}, the env gives {env.observation_space.shape}"
+        )
+    return risk, float(bundle.manifest["wrappers"]["shield"]["threshold"])

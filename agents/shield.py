@@ -196,46 +196,15 @@ def fit_shield(
 ) -> dict[str, Any]:
     """Label, fit and write the shielded bundle of the module docstring into ``out`` (its files
     are replaced); returns the report, also written to ``out/shield.json``."""
-    import numpy as np
-    import torch as th
-
     from agents.bundle import write_bundle
     from agents.cli import package_versions
-    from agents.safety_critic import RiskLabels, RiskModel, collect_risk_labels, fit_risk
 
     bundle, env, base = _base_designator(model)
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
     try:
-        start = time.perf_counter()
-        parts = [
-            collect_risk_labels(
-                env, base, episodes=1, seed0=shield_seed(seed, i), lookahead=lookahead
-            )
-            for i in range(episodes)
-        ]
-        data = RiskLabels(
-            np.concatenate([p.obs for p in parts]), np.concatenate([p.labels for p in parts])
-        )
-        risk = RiskModel(env.observation_space, seed=seed)
-        history = fit_risk(risk, data, epochs=epochs, seed=seed)
-        wall = time.perf_counter() - start
+        data, risk, history, wall = _label_and_fit(env, base, seed, episodes, lookahead, epochs)
     finally:
-        th.set_num_threads(threads)
         env.close()
-    m = bundle.manifest
-    manifest = {k: v for k, v in m.items() if k not in ("format", "normalize", "num_timesteps",
-                                                        "files", "manifest_sha256")}  # fmt: skip
-    manifest["designator"] = name or f"{m['designator']}_shield"
-    manifest["wrappers"] = {
-        **m["wrappers"],
-        "shield": {
-            "threshold": threshold,
-            "lookahead": lookahead,
-            "episodes": episodes,
-            "base": bundle.content_hash,
-        },
-    }
+    manifest = _shield_manifest(bundle, name, threshold, lookahead, episodes)
     write_bundle(out, base.model, base.vecnormalize, manifest, shield=risk)
     report = {
         "base": str(bundle.location),
@@ -256,6 +225,56 @@ def fit_shield(
     }
     (out / REPORT).write_text(json.dumps(report, indent=2, default=float))
     return report
+
+
+def _label_and_fit(
+    env: Any, base: Any, seed: int, episodes: int, lookahead: int, epochs: int
+) -> tuple[Any, Any, dict[str, Any], float]:
+    """Stages 1-2 of the module docstring, on one thread: the labels, the fitted risk model, its
+    fit history and the wall time [s] of both."""
+    import numpy as np
+    import torch as th
+
+    from agents.safety_critic import RiskLabels, RiskModel, collect_risk_labels, fit_risk
+
+    threads = th.get_num_threads()
+    th.set_num_threads(1)
+    try:
+        start = time.perf_counter()
+        parts = [
+            collect_risk_labels(
+                env, base, episodes=1, seed0=shield_seed(seed, i), lookahead=lookahead
+            )
+            for i in range(episodes)
+        ]
+        data = RiskLabels(
+            np.concatenate([p.obs for p in parts]), np.concatenate([p.labels for p in parts])
+        )
+        risk = RiskModel(env.observation_space, seed=seed)
+        history = fit_risk(risk, data, epochs=epochs, seed=seed)
+        return data, risk, history, time.perf_counter() - start
+    finally:
+        th.set_num_threads(threads)
+
+
+def _shield_manifest(
+    bundle: Any, name: str | None, threshold: float, lookahead: int, episodes: int
+) -> dict[str, Any]:
+    """The shielded bundle's manifest fields: the base's, renamed, with ``wrappers.shield``."""
+    m = bundle.manifest
+    manifest = {k: v for k, v in m.items() if k not in ("format", "normalize", "num_timesteps",
+                                                        "files", "manifest_sha256")}  # fmt: skip
+    manifest["designator"] = name or f"{m['designator']}_shield"
+    manifest["wrappers"] = {
+        **m["wrappers"],
+        "shield": {
+            "threshold": threshold,
+            "lookahead": lookahead,
+            "episodes": episodes,
+            "base": bundle.content_hash,
+        },
+    }
+    return manifest
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from trajext_gym.core.solver import ExtensionSolver
-from trajext_gym.world.config import WorldConfig, int_in, real_in, show
+from trajext_gym.world.config import FieldChecker, WorldConfig, real_in, show
 
 __all__ = [
     "LEVELS",
@@ -203,37 +203,43 @@ class LeaderFollowConfig:
     None = WorldConfig defaults. Its ``level`` always equals ``level`` above."""
 
     def __post_init__(self) -> None:
-        def put(name: str, value: Any) -> None:
-            object.__setattr__(self, name, value)  # (the dataclass is frozen)
+        check = FieldChecker(self)
+        check.put("level", _level("level", self.level))
+        self._check_robot(check)
+        self._check_solver()
+        world = self._world_config()
+        check.put("world", world)
+        check.put("reward", RewardWeights.from_value(self.reward))
+        self._check_fields_agree(world)
 
-        def real(name: str, lo: float, hi: float, unit: str, lo_open: bool = False) -> None:
-            put(name, real_in(name, getattr(self, name), lo, hi, unit, lo_open))
-
-        put("level", _level("level", self.level))
-        # the solver's parameters first: the solver is built from them below
-        real("dt", 0.01, 60.0, "s")
-        put("m", int_in("m", self.m, 1, 8))
-        put("n", int_in("n", self.n, 1, 15))
+    def _check_robot(self, check: FieldChecker) -> None:
+        """The solver's parameters (the solver is built from them next), the limits, the
+        action, sensing and task distances, the flags."""
+        check.real("dt", 0.01, 60.0, "s")
+        check.integer("m", 1, 8)
+        check.integer("n", 1, 15)
         _choice("objective", self.objective, _OBJECTIVES)
         _choice("continuity", self.continuity, _CONTINUITIES)
-        real("v_max", 0.0, 10.0, "m/s", lo_open=True)
-        real("c_max", 0.0, 1000.0, "1/m", lo_open=True)
-        real("v_curv", 0.0, 10.0, "m/s")
+        check.real("v_max", 0.0, 10.0, "m/s", lo_open=True)
+        check.real("c_max", 0.0, 1000.0, "1/m", lo_open=True)
+        check.real("v_curv", 0.0, 10.0, "m/s")
         if self.omega_max is not None:
-            real("omega_max", 0.0, 1000.0, "rad/s", lo_open=True)
-        real("action_scale", 0.0, 100.0, "m", lo_open=True)
-        real("sight_range", 0.0, 1000.0, "m", lo_open=True)
-        real("follow_distance", 0.0, 100.0, "m", lo_open=True)
-        real("track_sigma", 0.001, 100.0, "m")
-        real("lost_distance", 0.0, 1000.0, "m", lo_open=True)
-        real("lost_time", 0.0, 1e6, "s", lo_open=True)
-        real("success_tolerance", 0.0, 1000.0, "m", lo_open=True)
+            check.real("omega_max", 0.0, 1000.0, "rad/s", lo_open=True)
+        check.real("action_scale", 0.0, 100.0, "m", lo_open=True)
+        check.real("sight_range", 0.0, 1000.0, "m", lo_open=True)
+        check.real("follow_distance", 0.0, 100.0, "m", lo_open=True)
+        check.real("track_sigma", 0.001, 100.0, "m")
+        check.real("lost_distance", 0.0, 1000.0, "m", lo_open=True)
+        check.real("lost_time", 0.0, 1e6, "s", lo_open=True)
+        check.real("success_tolerance", 0.0, 1000.0, "m", lo_open=True)
         _boolean("stop_action", self.stop_action)
         _boolean("collision_check", self.collision_check)
-        # impossible solver parameters (e.g. n too small for the constraint rows, or rows that
-        # are numerically dependent at this time scale) raise here, re-raised naming all the
-        # solver's fields; an unstable map (spectral radius >= 1: min-norm with spare
-        # coefficients) would let a long episode's trajectory grow without bound
+
+    def _check_solver(self) -> None:
+        """Impossible solver parameters (e.g. n too small for the constraint rows, or rows that
+        are numerically dependent at this time scale) raise here, naming all the solver's
+        fields; so does an unstable map (spectral radius >= 1: min-norm with spare
+        coefficients), which would let a long episode's trajectory grow without bound."""
         params = (
             f"dt={self.dt} s, n={self.n}, m={self.m}, objective={self.objective!r}, "
             f"continuity={self.continuity!r}"
@@ -260,25 +266,26 @@ class LeaderFollowConfig:
                 f"{solver.spectral_radius:.3g}): use objective='min-acceleration' or "
                 f"'min-jerk', or fewer free coefficients (smaller n)"
             )
+
+    def _world_config(self) -> WorldConfig:
+        """``world`` as a WorldConfig at this ``level`` (None: the defaults; a dict: its fields)."""
         world = self.world
         if world is None:
-            world = WorldConfig(level=self.level)
-        elif isinstance(world, dict):
+            return WorldConfig(level=self.level)
+        if isinstance(world, dict):
             bad_keys = [k for k in world if not isinstance(k, str)]
             if bad_keys:
                 raise ValueError(f"world keys must be field names (str), got {show(bad_keys)}")
             if "level" in world and _level("world['level']", world["level"]) != self.level:
                 raise ValueError("world['level'] conflicts with level: set level only at the top")
-            world = WorldConfig.from_kwargs(**{**world, "level": self.level})
-        elif not isinstance(world, WorldConfig):
+            return WorldConfig.from_kwargs(**{**world, "level": self.level})
+        if not isinstance(world, WorldConfig):
             raise ValueError(f"world must be a WorldConfig or a dict, got {type(world).__name__}")
-        elif world.level != self.level:
+        if world.level != self.level:
             raise ValueError(
                 f"world.level ({world.level}) differs from level ({self.level}); set them equal"
             )
-        put("world", world)
-        put("reward", RewardWeights.from_value(self.reward))
-        self._check_fields_agree(world)
+        return world
 
     def _check_fields_agree(self, world: WorldConfig) -> None:
         """Cross-field checks; each message names both fields and their values."""

@@ -1,6 +1,9 @@
-"""Wrappers of the TrajExt environments.
+"""Wrappers of the TrajExt environments; each class docstring is its documentation.
 
-See :class:`DiscreteWaypoints` (its docstring is the documentation).
+* :class:`DiscreteWaypoints`: a masked polar grid of waypoints (MaskablePPO), optionally with a
+  BRAKE index of its own;
+* :class:`PolarWaypoints`: a continuous BRAKE-or-GO action whose GO the env accepts (PPO, SAC);
+* :class:`SafetyGymnasiumAPI`: Safety-Gymnasium's step API with the step's cost.
 """
 
 from __future__ import annotations
@@ -17,6 +20,76 @@ from numpy.typing import ArrayLike, NDArray
 from trajext_gym._portable import unit_vectors
 
 __all__ = ["DiscreteWaypoints"]
+
+
+def _check_grid_args(
+    n_directions: Any, radii: Any, include_none: Any, brake: Any
+) -> NDArray[np.float64]:
+    """The grid arguments of :class:`DiscreteWaypoints` checked; returns the radii array."""
+    if isinstance(n_directions, bool) or not isinstance(n_directions, (int, np.integer)):
+        raise ValueError(f"n_directions must be an int >= 1, got {n_directions!r}")
+    if n_directions < 1:
+        raise ValueError(f"n_directions must be an int >= 1, got {n_directions!r}")
+    try:
+        r = np.asarray(radii, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"radii must be a sequence of numbers, got {radii!r}") from None
+    if r.ndim != 1 or r.size == 0:
+        raise ValueError(f"radii must be a non-empty 1-D sequence, got {radii!r}")
+    if not np.all(np.isfinite(r)) or np.any(r <= 0.0) or np.any(r > 1.0):
+        raise ValueError(f"radii must all be in (0, 1], got {r.tolist()}")
+    if np.unique(r).size != r.size:
+        raise ValueError(f"radii must be distinct, got {r.tolist()}")
+    if not isinstance(include_none, (bool, np.bool_)):
+        raise ValueError(f"include_none must be a bool, got {include_none!r}")
+    if not isinstance(brake, (bool, np.bool_)):
+        raise ValueError(f"brake must be a bool, got {brake!r}")
+    return r
+
+
+def _check_trajext_env(env: gym.Env[Any, Any]) -> Any:
+    """``env.unwrapped`` of a TrajExt env with its Box action space and no action wrapper in
+    between (the mask checks the grid actions on ``env.unwrapped``)."""
+    base = env.unwrapped
+    if not callable(getattr(base, "check_waypoints", None)) or not hasattr(base, "config"):
+        raise ValueError(
+            f"env must be a TrajExt environment (with check_waypoints), got {type(base).__name__}"
+        )
+    box = env.action_space
+    if not isinstance(box, spaces.Box) or box.shape != (base.config.action_dim,):
+        raise ValueError(f"env must have the TrajExt Box action space, got {box!r}")
+    inner: Any = env
+    while isinstance(inner, gym.Wrapper):
+        if isinstance(inner, gym.ActionWrapper):
+            raise ValueError(
+                f"env must not contain an action wrapper ({type(inner).__name__}): the mask "
+                "checks the grid actions on env.unwrapped"
+            )
+        inner = inner.env
+    return base
+
+
+def _grid_actions(
+    r: NDArray[np.float64],
+    n_directions: int,
+    include_none: bool,
+    stop_action: bool,
+    env: gym.Env[Any, Any],
+) -> NDArray[np.float64]:
+    """The env action of every grid index: NONE first (if any), then the rings, ring-major."""
+    box = env.action_space
+    theta = 2.0 * np.pi * np.arange(n_directions) / n_directions
+    dirs = unit_vectors(theta)
+    rings = (r[:, None, None] * dirs[None, :, :]).reshape(-1, 2)  # ring-major
+    xy = np.clip(rings, box.low[:2], box.high[:2])  # type: ignore[attr-defined]
+    if include_none:
+        xy = np.concatenate((np.zeros((1, 2)), xy), axis=0)
+    if not stop_action:
+        return xy
+    go = np.full((xy.shape[0], 1), -1.0)
+    if include_none:
+        go[0, 0] = 1.0
+    return np.concatenate((xy, go), axis=1)
 
 
 class DiscreteWaypoints(
@@ -116,41 +189,8 @@ class DiscreteWaypoints(
             self, n_directions=n_directions, radii=radii, include_none=include_none, brake=brake
         )
         gym.ActionWrapper.__init__(self, env)
-        if isinstance(n_directions, bool) or not isinstance(n_directions, (int, np.integer)):
-            raise ValueError(f"n_directions must be an int >= 1, got {n_directions!r}")
-        if n_directions < 1:
-            raise ValueError(f"n_directions must be an int >= 1, got {n_directions!r}")
-        try:
-            r = np.asarray(radii, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"radii must be a sequence of numbers, got {radii!r}") from None
-        if r.ndim != 1 or r.size == 0:
-            raise ValueError(f"radii must be a non-empty 1-D sequence, got {radii!r}")
-        if not np.all(np.isfinite(r)) or np.any(r <= 0.0) or np.any(r > 1.0):
-            raise ValueError(f"radii must all be in (0, 1], got {r.tolist()}")
-        if np.unique(r).size != r.size:
-            raise ValueError(f"radii must be distinct, got {r.tolist()}")
-        if not isinstance(include_none, (bool, np.bool_)):
-            raise ValueError(f"include_none must be a bool, got {include_none!r}")
-        if not isinstance(brake, (bool, np.bool_)):
-            raise ValueError(f"brake must be a bool, got {brake!r}")
-        base = env.unwrapped
-        if not callable(getattr(base, "check_waypoints", None)) or not hasattr(base, "config"):
-            raise ValueError(
-                f"env must be a TrajExt environment (with check_waypoints), got {type(base).__name__}"
-            )
-        box = env.action_space
-        if not isinstance(box, spaces.Box) or box.shape != (base.config.action_dim,):
-            raise ValueError(f"env must have the TrajExt Box action space, got {box!r}")
-        inner: Any = env
-        while isinstance(inner, gym.Wrapper):
-            if isinstance(inner, gym.ActionWrapper):
-                raise ValueError(
-                    f"env must not contain an action wrapper ({type(inner).__name__}): the mask "
-                    "checks the grid actions on env.unwrapped"
-                )
-            inner = inner.env
-
+        r = _check_grid_args(n_directions, radii, include_none, brake)
+        base = _check_trajext_env(env)
         self.n_directions = int(n_directions)
         self.radii: tuple[float, ...] = tuple(float(x) for x in r)
         self.include_none = bool(include_none)
@@ -158,19 +198,7 @@ class DiscreteWaypoints(
         if brake and self.stop_action:
             raise ValueError("brake needs stop_action=False (with stop_action, NONE is the stop)")
         self.brake = bool(brake)
-
-        theta = 2.0 * np.pi * np.arange(self.n_directions) / self.n_directions
-        dirs = unit_vectors(theta)
-        rings = (r[:, None, None] * dirs[None, :, :]).reshape(-1, 2)  # ring-major
-        xy = np.clip(rings, box.low[:2], box.high[:2])
-        if self.include_none:
-            xy = np.concatenate((np.zeros((1, 2)), xy), axis=0)
-        grid = xy
-        if self.stop_action:
-            go = np.full((xy.shape[0], 1), -1.0)
-            if self.include_none:
-                go[0, 0] = 1.0
-            grid = np.concatenate((xy, go), axis=1)
+        grid = _grid_actions(r, self.n_directions, self.include_none, self.stop_action, env)
         self._grid: NDArray[np.float32] = grid.astype(np.float32)
         self._grid.setflags(write=False)
         self._grid64 = self._grid.astype(np.float64)

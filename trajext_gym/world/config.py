@@ -15,7 +15,7 @@ import numbers
 from dataclasses import dataclass, fields
 from typing import Any
 
-__all__ = ["LEADER_MODELS", "MAX_ARENA_SIZE", "OBSTACLE_KINDS", "WorldConfig"]
+__all__ = ["LEADER_MODELS", "MAX_ARENA_SIZE", "OBSTACLE_KINDS", "FieldChecker", "WorldConfig"]
 
 #: Motion models of the leader, in the order of ``WorldConfig.leader_model_probs``.
 LEADER_MODELS: tuple[str, ...] = ("walk", "stop_and_go", "reversal")
@@ -69,6 +69,81 @@ def int_in(name: str, value: Any, lo: int, hi: int) -> int:
     ):
         raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {show(value)}")
     return int(value)
+
+
+class FieldChecker:
+    """Checks and normalises the fields of a frozen dataclass in place, from its
+    ``__post_init__``: each method validates one field (a ``ValueError`` naming
+    ``prefix + name``) and stores the normalised value (a float, an int, a tuple)."""
+
+    def __init__(self, obj: Any, prefix: str = "") -> None:
+        self.obj = obj
+        self.prefix = prefix
+
+    def put(self, name: str, value: Any) -> None:
+        """Set field ``name`` (the dataclass is frozen)."""
+        object.__setattr__(self.obj, name, value)
+
+    def real(self, name: str, lo: float, hi: float, unit: str, lo_open: bool = False) -> float:
+        """A real number in ``lo..hi`` (:func:`real_in`)."""
+        value = real_in(self.prefix + name, getattr(self.obj, name), lo, hi, unit, lo_open)
+        self.put(name, value)
+        return value
+
+    def integer(self, name: str, lo: int, hi: int) -> int:
+        """An integer in ``[lo, hi]`` (:func:`int_in`)."""
+        value = int_in(self.prefix + name, getattr(self.obj, name), lo, hi)
+        self.put(name, value)
+        return value
+
+    def sequence(self, name: str, length: int) -> tuple[Any, ...]:
+        """The field as a tuple of ``length`` items (not stored)."""
+        value = getattr(self.obj, name)
+        tup: tuple[Any, ...] | None = None
+        if not isinstance(value, (str, bytes, dict)):
+            try:
+                tup = tuple(value)
+            except TypeError:
+                tup = None
+        if tup is None or len(tup) != length:
+            raise ValueError(
+                f"{self.prefix}{name} must be a sequence of {length} numbers, got {show(value)}"
+            )
+        return tup
+
+    def integers(self, name: str, length: int, lo: int, hi: int) -> tuple[int, ...]:
+        """A tuple of ``length`` integers in ``[lo, hi]``."""
+        items = self.sequence(name, length)
+        out = tuple(int_in(f"{self.prefix}{name}[{i}]", x, lo, hi) for i, x in enumerate(items))
+        self.put(name, out)
+        return out
+
+    def reals(
+        self, name: str, length: int, lo: float, hi: float, unit: str, lo_open: bool = False
+    ) -> tuple[float, ...]:
+        """A tuple of ``length`` real numbers in ``lo..hi``."""
+        items = self.sequence(name, length)
+        out = tuple(
+            real_in(f"{self.prefix}{name}[{i}]", x, lo, hi, unit, lo_open)
+            for i, x in enumerate(items)
+        )
+        self.put(name, out)
+        return out
+
+    def pair(self, name: str, hi: float, unit: str) -> None:
+        """A ``(min, max)`` pair in ``(0, hi]`` with ``min <= max``."""
+        lo_v, hi_v = self.reals(name, 2, 0.0, hi, unit, lo_open=True)
+        if lo_v > hi_v:
+            raise ValueError(
+                f"{self.prefix}{name} must be a (min, max) pair with min <= max, "
+                f"got {show(getattr(self.obj, name))}"
+            )
+
+    def probs(self, name: str) -> None:
+        """Three probabilities that sum to 1."""
+        v = self.reals(name, 3, 0.0, 1.0, "")
+        if abs(sum(v) - 1.0) > 1e-9:
+            raise ValueError(f"{self.prefix}{name} must sum to 1, got {v!r} (sum {sum(v)})")
 
 
 @dataclass(frozen=True)
@@ -195,88 +270,45 @@ class WorldConfig:
 
     # -- validation ----------------------------------------------------------------------------
     def __post_init__(self) -> None:
-        def put(name: str, value: Any) -> None:
-            object.__setattr__(self, name, value)  # (the dataclass is frozen)
-
-        def real(name: str, lo: float, hi: float, unit: str, lo_open: bool = False) -> None:
-            put(name, real_in(f"WorldConfig.{name}", getattr(self, name), lo, hi, unit, lo_open))
-
-        def integer(name: str, lo: int, hi: int) -> None:
-            put(name, int_in(f"WorldConfig.{name}", getattr(self, name), lo, hi))
-
-        def sequence(name: str, length: int) -> tuple[Any, ...]:
-            value = getattr(self, name)
-            if isinstance(value, (str, bytes, dict)):
-                tup = None
-            else:
-                try:
-                    tup = tuple(value)
-                except TypeError:
-                    tup = None
-            if tup is None or len(tup) != length:
-                raise ValueError(
-                    f"WorldConfig.{name} must be a sequence of {length} numbers, got {show(value)}"
-                )
-            return tup
-
-        def reals(
-            name: str, length: int, lo: float, hi: float, unit: str, lo_open: bool = False
-        ) -> tuple[float, ...]:
-            tup = sequence(name, length)
-            out = tuple(
-                real_in(f"WorldConfig.{name}[{i}]", x, lo, hi, unit, lo_open)
-                for i, x in enumerate(tup)
-            )
-            put(name, out)
-            return out
-
-        def pair(name: str, hi: float, unit: str) -> None:
-            lo_v, hi_v = reals(name, 2, 0.0, hi, unit, lo_open=True)
-            if lo_v > hi_v:
-                raise ValueError(
-                    f"WorldConfig.{name} must be a (min, max) pair with min <= max, "
-                    f"got {show(getattr(self, name))}"
-                )
-
-        def probs(name: str) -> None:
-            v = reals(name, 3, 0.0, 1.0, "")
-            if abs(sum(v) - 1.0) > 1e-9:
-                raise ValueError(f"WorldConfig.{name} must sum to 1, got {v!r} (sum {sum(v)})")
-
+        check = FieldChecker(self, "WorldConfig.")
         if (
             not isinstance(self.level, numbers.Integral)
             or isinstance(self.level, bool)
             or int(self.level) not in (0, 1, 2)
         ):
             raise ValueError(f"WorldConfig.level must be the int 0, 1 or 2, got {show(self.level)}")
-        put("level", int(self.level))
-        real("arena_width", 0.0, MAX_ARENA_SIZE, "m", lo_open=True)
-        real("arena_height", 0.0, MAX_ARENA_SIZE, "m", lo_open=True)
-        real("wall_thickness", 0.0, 10.0, "m", lo_open=True)
-        put(
-            "num_obstacles",
-            tuple(
-                int_in(f"WorldConfig.num_obstacles[{i}]", x, 0, 200)
-                for i, x in enumerate(sequence("num_obstacles", 3))
-            ),
-        )
-        reals("obstacle_gap", 3, 0.0, 100.0, "m")
-        probs("obstacle_kind_probs")
-        probs("leader_model_probs")
+        check.put("level", int(self.level))
+        self._check_scene(check)
+        self._check_leader(check)
+        self._check_sensing(check)
+        self._check_fields_agree()
+
+    def _check_scene(self, check: FieldChecker) -> None:
+        """The arena, the obstacles and the robot's start."""
+        check.real("arena_width", 0.0, MAX_ARENA_SIZE, "m", lo_open=True)
+        check.real("arena_height", 0.0, MAX_ARENA_SIZE, "m", lo_open=True)
+        check.real("wall_thickness", 0.0, 10.0, "m", lo_open=True)
+        check.integers("num_obstacles", 3, 0, 200)
+        check.reals("obstacle_gap", 3, 0.0, 100.0, "m")
+        check.probs("obstacle_kind_probs")
+        check.probs("leader_model_probs")
         for name in ("box_size", "wall_length", "wall_width", "circle_radius"):
-            pair(name, 100.0, "m")
-        integer("placement_attempts", 1, 1000)
-        real("robot_radius", 0.0, 5.0, "m", lo_open=True)
-        real("robot_start_distance", 0.0, 50.0, "m", lo_open=True)
-        real("robot_start_clearance", 0.0, 10.0, "m")
-        real("leader_radius", 0.0, 5.0, "m", lo_open=True)
-        real("leader_margin", 0.0, 10.0, "m")
-        real("leader_speed_min", 0.0, 10.0, "m/s", lo_open=True)
-        real("leader_speed_max", 0.0, 10.0, "m/s", lo_open=True)
-        real("leader_turn_max", 0.0, math.pi, "rad", lo_open=True)
-        pair("leader_leg_length", 100.0, "m")
-        pair("leader_pause", 1e6, "s")
-        pair("leader_reverse_length", 100.0, "m")
+            check.pair(name, 100.0, "m")
+        check.integer("placement_attempts", 1, 1000)
+        check.real("robot_radius", 0.0, 5.0, "m", lo_open=True)
+        check.real("robot_start_distance", 0.0, 50.0, "m", lo_open=True)
+        check.real("robot_start_clearance", 0.0, 10.0, "m")
+
+    def _check_leader(self, check: FieldChecker) -> None:
+        """The leader's body, motion models and yielding."""
+        check.real("leader_radius", 0.0, 5.0, "m", lo_open=True)
+        check.real("leader_margin", 0.0, 10.0, "m")
+        check.real("leader_speed_min", 0.0, 10.0, "m/s", lo_open=True)
+        check.real("leader_speed_max", 0.0, 10.0, "m/s", lo_open=True)
+        check.real("leader_turn_max", 0.0, math.pi, "rad", lo_open=True)
+        check.pair("leader_leg_length", 100.0, "m")
+        check.pair("leader_pause", 1e6, "s")
+        check.pair("leader_reverse_length", 100.0, "m")
         if not isinstance(self.leader_mix, str) or self.leader_mix not in (
             "per_leg",
             "per_episode",
@@ -284,17 +316,22 @@ class WorldConfig:
             raise ValueError(
                 f"WorldConfig.leader_mix must be 'per_leg' or 'per_episode', got {show(self.leader_mix)}"
             )
-        real("leader_substep", 0.001, 10.0, "s")
-        integer("leader_history", 1, 100_000)
-        real("leader_yield_margin", 0.0, 10.0, "m")
-        real("leader_yield_patience", 0.0, 1e6, "s")
-        integer("lidar_rays", 1, 1024)
-        real("lidar_range", 0.0, math.hypot(MAX_ARENA_SIZE, MAX_ARENA_SIZE), "m", lo_open=True)
-        real("sweep_tolerance", 0.0, 0.1, "m", lo_open=True)
-        integer("sweep_min_chords", 1, 1024)
-        integer("sweep_max_chords", 1, 1024)
+        check.real("leader_substep", 0.001, 10.0, "s")
+        check.integer("leader_history", 1, 100_000)
+        check.real("leader_yield_margin", 0.0, 10.0, "m")
+        check.real("leader_yield_patience", 0.0, 1e6, "s")
 
-        # -- fields that must agree --------------------------------------------------------------
+    def _check_sensing(self, check: FieldChecker) -> None:
+        """The lidar and the collision sweep."""
+        check.integer("lidar_rays", 1, 1024)
+        diagonal = math.hypot(MAX_ARENA_SIZE, MAX_ARENA_SIZE)
+        check.real("lidar_range", 0.0, diagonal, "m", lo_open=True)
+        check.real("sweep_tolerance", 0.0, 0.1, "m", lo_open=True)
+        check.integer("sweep_min_chords", 1, 1024)
+        check.integer("sweep_max_chords", 1, 1024)
+
+    def _check_fields_agree(self) -> None:
+        """Cross-field checks; each message names the fields and their values."""
         passage = 2.0 * (self.leader_radius + self.leader_margin)
         if self.obstacle_gap[self.level] <= passage:
             raise ValueError(
