@@ -449,11 +449,10 @@ def test_label_is_brake_for_a_rejected_waypoint_else_the_nearest_accepted_index(
 
 
 def test_brake_grid_passes_the_env_checkers() -> None:
+    from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        gymnasium.utils.env_checker.check_env(
-            _wrapped(brake=True, n_directions=7, radii=(0.4, 0.8)), skip_render_check=True
-        )
+        check_env(_wrapped(brake=True, n_directions=7, radii=(0.4, 0.8)), skip_render_check=True)
         sb3_check_env(_wrapped(brake=True, n_directions=7, radii=(0.4, 0.8)), warn=False)

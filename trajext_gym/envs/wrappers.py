@@ -538,14 +538,6 @@ class PolarWaypoints(DiscreteWaypoints):
         k = int(np.argmin(np.where(mask.reshape(-1), d2, np.inf)))
         return rings[k].copy()
 
-    def step(
-        self, action: Any
-    ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
-        inner: Any = self.env
-        result = inner.step(self.action(action))
-        self._mask = None
-        return result
-
     def __repr__(self) -> str:
         return (
             f"<PolarWaypoints(n_directions={self.n_directions}, radii={self.radii}, "
